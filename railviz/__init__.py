@@ -1,0 +1,11 @@
+"""railviz: see why a train/track system has a critical speed.
+
+Public API: :func:`simulate`, :func:`load_scenario`; analyses in :mod:`railviz.analysis`.
+"""
+from .errors import ScenarioError, SimulationError, UserError
+from .scenario import Scenario, available_scenarios, available_vehicles, load_scenario
+from .simulate import RailvizWarning, Result, simulate
+
+__all__ = ["simulate", "Result", "load_scenario", "Scenario", "available_scenarios", "available_vehicles",
+           "ScenarioError", "SimulationError", "UserError", "RailvizWarning"]
+__version__ = "0.1.0"

@@ -1,0 +1,1 @@
+"""Analyses on top of the engine: Annex A metrics, sweeps, receptance, modes."""

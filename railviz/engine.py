@@ -1,0 +1,101 @@
+"""Thin wrapper over the time-integration kernel: prepares arrays, runs, checks the status.
+
+``integrate`` is what :func:`railviz.simulate` and the impulse receptance use; it returns the
+raw records.  It knows nothing of Annex A or of plotting.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kernels import newmark
+
+from .errors import SimulationError
+from .model.system import Factored, prepare_track, prepare_vehicle, roughness, static_equilibrium
+from .model.track import TrackModel
+from .model.vehicle import WHEEL_DOF, VehicleModel
+
+
+@dataclass
+class Prepared:
+    """Everything fixed for a scenario (independent of speed): models and factors."""
+
+    track: TrackModel
+    factored: Factored
+    vehicle: VehicleModel
+    Kvinv: np.ndarray
+    settings: dict
+
+    @property
+    def n_dof(self) -> int:
+        return self.track.n_dof + self.vehicle.K.shape[0]
+
+
+def prepare(scenario) -> Prepared:
+    """Assemble and factor the models of a validated :class:`railviz.scenario.Scenario`."""
+    s = scenario.settings
+    vm, Kvinv = prepare_vehicle(scenario.vehicle, s["gravity"], s["dt"])
+    track, fac = prepare_track(scenario.track, s)
+    return Prepared(track, fac, vm, Kvinv, s)
+
+
+@dataclass
+class Raw:
+    """Raw records of one integration (SI, displacements down positive)."""
+
+    t: np.ndarray
+    force: np.ndarray          # (n_steps+1, 4) N
+    compression: np.ndarray    # (n_steps+1, 4) m
+    vehicle: np.ndarray        # (n_steps+1, 10)
+    rec: np.ndarray            # (n_steps+1, n_rec) displacements of rec_dof
+    field: np.ndarray          # (n_frames, n_nodes) rail w every field_every steps
+    field_every: int
+    static_force: np.ndarray   # (4,) N at t = 0
+
+
+def integrate(p: Prepared, wheel_x0, speed: float, n_steps: int, rec_dof, *, field_every: int = 10,
+              ext_track=None, ext_vehicle=None, ext_hist=None) -> Raw:
+    """Start from the static equilibrium at ``wheel_x0`` [m] and integrate ``n_steps`` steps at
+    ``speed`` [m/s] (0 = standing vehicle).  ``ext_track`` (n_track,) / ``ext_vehicle`` (10,) are
+    load shapes multiplied by ``ext_hist`` (n_steps+1,) [N] at each step (e.g. an impulse)."""
+    s, track, fac, vm = p.settings, p.track, p.factored, p.vehicle
+    dt, kh = s["dt"], s["hertz_coefficient"]
+    wheel_x0 = np.asarray(wheel_x0, float)
+    n = track.n_dof
+    ut, uv, F0, d0 = static_equilibrium(track, vm, wheel_x0, kh, roughness(s, wheel_x0))
+    rec_dof = np.asarray(rec_dof, np.int64)
+    field_dof = track.rail_w_dof.astype(np.int64)
+    n_frames = n_steps // field_every + 1
+    u, v, a = ut.copy(), np.zeros(n), np.zeros(n)
+    uvv, vv, av = uv.copy(), np.zeros(10), np.zeros(10)
+    delta = d0.copy()
+    rec = np.zeros((n_steps + 1, rec_dof.size)); rec[0] = u[rec_dof]
+    force = np.zeros((n_steps + 1, 4)); force[0] = F0
+    comp = np.zeros((n_steps + 1, 4)); comp[0] = d0
+    veh = np.zeros((n_steps + 1, 10)); veh[0] = uvv
+    field = np.zeros((n_frames, field_dof.size)); field[0] = u[field_dof]
+    ext_track = np.zeros(n) if ext_track is None else np.asarray(ext_track, float)
+    ext_vehicle = np.zeros(10) if ext_vehicle is None else np.asarray(ext_vehicle, float)
+    ext_hist = np.zeros(n_steps + 1) if ext_hist is None else np.asarray(ext_hist, float)
+    M, C = track.M, track.C
+    status, step = newmark.run_coupled(
+        M.indptr.astype(np.int64), M.indices.astype(np.int64), M.data,
+        C.indptr.astype(np.int64), C.indices.astype(np.int64), C.data,
+        fac.Lp, fac.Li, fac.Lx, fac.Up, fac.Ui, fac.Ux, fac.Udinv, fac.Gt,
+        track.elem_dof, track.elem_x0, track.elem_len, track.elem_phi,
+        vm.M, vm.C, p.Kvinv, vm.gravity_force, WHEEL_DOF.astype(np.int64),
+        wheel_x0, float(speed), dt, int(n_steps), kh, s["corrugation_amplitude"], s["corrugation_wavelength"],
+        ext_track, ext_vehicle, ext_hist,
+        u, v, a, uvv, vv, av, delta,
+        rec_dof, rec, force, comp, veh, field_dof, int(field_every), field,
+        1.0,
+    )
+    if status != newmark.OK:
+        what = {newmark.NON_FINITE: "non-finite values", newmark.RUNAWAY: "runaway displacements (> 1 m)",
+                newmark.CONTACT_FAILED: "the contact iteration did not converge"}[status]
+        raise SimulationError(
+            f"the run diverged at t = {step * dt:.4g} s (step {step} of {n_steps}): {what}. "
+            f"Try a smaller time step, e.g. --set settings.dt={dt / 2:.3g} (now {dt:g} s), "
+            f"or check the stiffness and mass values")
+    return Raw(np.arange(n_steps + 1) * dt, force, comp, veh, rec, field, int(field_every), F0)

@@ -1,0 +1,65 @@
+"""Half-vehicle (one rail): car body and two bogies with bounce and pitch, four wheels.
+
+DOFs (down positive, pitch positive when the front end goes down):
+``[z_c, phi_c, z_t1, phi_t1, z_t2, phi_t2, z_w1, z_w2, z_w3, z_w4]``.  Wheels are numbered from
+the left (rear of the train, which runs towards +x): wheel 1 and 2 under bogie 1 (rear), 3 and 4
+under bogie 2 (front).  Every mass and inertia is half the whole-vehicle value; primary suspension
+acts per wheel, secondary per bogie side.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+N_VEHICLE_DOF = 10
+WHEEL_DOF = np.arange(6, 10)
+
+
+@dataclass
+class VehicleModel:
+    K: np.ndarray            # (10, 10) N/m
+    C: np.ndarray            # (10, 10) N s/m
+    M: np.ndarray            # (10, 10) kg
+    gravity_force: np.ndarray  # (10,) N, down positive
+    wheel_offset: np.ndarray   # (4,) wheel x relative to the car body centre [m]
+    bogie_offset: np.ndarray   # (2,) bogie x relative to the car body centre [m]
+    static_wheel_load: float   # R_static [N]: vehicle weight / number of wheels
+    label: str
+
+    @property
+    def length_over_wheels(self) -> float:
+        return float(self.wheel_offset[-1] - self.wheel_offset[0])
+
+
+def _spring(K, dofs, coefs, k):
+    g = np.zeros(N_VEHICLE_DOF)
+    g[list(dofs)] = coefs
+    K += k * np.outer(g, g)
+
+
+def assemble_vehicle(v: dict, gravity: float) -> VehicleModel:
+    """Build the half-vehicle matrices from Vehicle values (whole-vehicle masses)."""
+    lw, lb = v["bogie_semi_spacing"], v["wheelbase_semi"]
+    mc, jc = 0.5 * v["body_mass"], 0.5 * v["body_pitch_inertia"]
+    mt, jt = 0.5 * v["bogie_mass"], 0.5 * v["bogie_pitch_inertia"]
+    mw = 0.5 * v["wheelset_mass"]
+    M = np.diag([mc, jc, mt, jt, mt, jt, mw, mw, mw, mw])
+    K = np.zeros((N_VEHICLE_DOF, N_VEHICLE_DOF))
+    C = np.zeros_like(K)
+    bogie_offset = np.array([-lw, lw])
+    wheel_offset = np.array([-lw - lb, -lw + lb, lw - lb, lw + lb])
+    for j, a in enumerate(bogie_offset):       # secondary: bogie centre minus body at that point
+        zt, pt = 2 + 2 * j, 3 + 2 * j
+        _spring(K, (zt, 0, 1), (1.0, -1.0, -a), v["secondary_stiffness"])
+        _spring(C, (zt, 0, 1), (1.0, -1.0, -a), v["secondary_damping"])
+        for i in range(2):                      # primary: wheel minus bogie at the axle
+            b = (-lb, lb)[i]
+            w = 6 + 2 * j + i
+            _spring(K, (w, zt, pt), (1.0, -1.0, -b), v["primary_stiffness"])
+            _spring(C, (w, zt, pt), (1.0, -1.0, -b), v["primary_damping"])
+    fg = gravity * np.array([mc, 0, mt, 0, mt, 0, mw, mw, mw, mw])
+    r_static = gravity * (mc + 2 * mt + 4 * mw) / 4.0
+    return VehicleModel(K=K, C=C, M=M, gravity_force=fg, wheel_offset=wheel_offset,
+                        bogie_offset=bogie_offset, static_wheel_load=r_static,
+                        label=str(v.get("label", "vehicle")))

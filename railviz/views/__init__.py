@@ -1,0 +1,1 @@
+"""Panel views (the only layer that imports Panel)."""
