@@ -17,7 +17,7 @@ import numpy as np
 from .contact import solve_contact
 from .jit import jit
 from .shape import displacement_shape
-from .sparse import csr_matvec_add, lu_solve_inplace
+from .sparse import ell_pair_matvec, lu_solve_inplace
 
 OK, NON_FINITE, RUNAWAY, CONTACT_FAILED = 0, 1, 2, 3
 
@@ -35,9 +35,10 @@ def locate(x, elem_x0, e):
 
 @jit
 def run_coupled(
-    # track: CSR mass and damping, LU factors of the effective stiffness, and rows of its inverse
-    # for the rail DOFs (Gt[2k + c] = row of node k's w (c=0) or theta (c=1)); elements
-    Mp, Mi, Mx, Cp, Ci, Cx, Lp, Li, Lx, Up, Ui, Ux, Udinv, Gt,
+    # track: mass and damping on one ELLPACK pattern (Ei; values EMx, ECx), LU factors of the
+    # effective stiffness, and rows of its inverse for the rail DOFs (Gt[2k + c] = row of node k's
+    # w (c=0) or theta (c=1)), nonzero (above 1e-18 of the row's peak) only in [gt_lo, gt_hi); elements
+    Ei, EMx, ECx, Lp, Li, Lx, Up, Ui, Ux, Udinv, Gt, gt_lo, gt_hi,
     elem_dof, elem_x0, elem_len, elem_phi,
     # vehicle: dense mass, damping, inverse effective stiffness, gravity, wheel DOFs
     Mv, Cv, Kvinv, fg, wheel_dof,
@@ -81,9 +82,7 @@ def run_coupled(
         for k in range(n):
             y1[k] = a0 * u[k] + a2 * v[k] + a[k]
             y2[k] = a1 * u[k] + v[k]
-            r[k] = 0.0
-        csr_matvec_add(Mp, Mi, Mx, y1, r)
-        csr_matvec_add(Cp, Ci, Cx, y2, r)
+        ell_pair_matvec(Ei, EMx, ECx, y1, y2, r)
         fe = ext_hist[step]
         if fe != 0.0:
             for k in range(n):
@@ -134,8 +133,9 @@ def run_coupled(
                 e = elem[i]
                 for q in range(4):
                     c = fi * N[i, q]
-                    g = Gt[2 * e + q]
-                    for k in range(n):
+                    row = 2 * e + q
+                    g = Gt[row]
+                    for k in range(gt_lo[row], gt_hi[row]):
                         u[k] += c * g[k]
                 wd = wheel_dof[i]
                 for p in range(nv):

@@ -14,6 +14,23 @@ def csr_matvec_add(ptr, idx, val, x, out):
 
 
 @jit
+def ell_pair_matvec(idx, va, vb, x, y, out):
+    """out = A @ x + B @ y for A, B in one ELLPACK pattern: ``idx[s, i]`` is the column of row i's
+    s-th entry (padding entries point anywhere with value 0).  Slot-major loops keep the rows
+    independent, so the CPU pipelines them instead of waiting on one long sum per row."""
+    n_slots, n = idx.shape
+    for i in range(n):
+        out[i] = 0.0
+    for s in range(n_slots):
+        ix = idx[s]
+        a = va[s]
+        b = vb[s]
+        for i in range(n):
+            j = ix[i]
+            out[i] += a[i] * x[j] + b[i] * y[j]
+
+
+@jit
 def lu_solve_inplace(Lp, Li, Lx, Up, Ui, Ux, Udinv, x):
     """Solve (L U) y = x in place. L: unit lower triangular, CSC, diagonal not stored.
     U: upper triangular, CSC, diagonal not stored, its inverse in ``Udinv``."""

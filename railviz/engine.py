@@ -63,7 +63,7 @@ def integrate(p: Prepared, wheel_x0, speed: float, n_steps: int, rec_dof, *, fie
     dt, kh = s["dt"], s["hertz_coefficient"]
     wheel_x0 = np.asarray(wheel_x0, float)
     n = track.n_dof
-    ut, uv, F0, d0 = static_equilibrium(track, vm, wheel_x0, kh, roughness(s, wheel_x0))
+    ut, uv, F0, d0 = static_equilibrium(track, vm, wheel_x0, kh, roughness(s, wheel_x0), fac.static_lu)
     rec_dof = np.asarray(rec_dof, np.int64)
     field_dof = track.rail_w_dof.astype(np.int64)
     n_frames = n_steps // field_every + 1
@@ -78,11 +78,9 @@ def integrate(p: Prepared, wheel_x0, speed: float, n_steps: int, rec_dof, *, fie
     ext_track = np.zeros(n) if ext_track is None else np.asarray(ext_track, float)
     ext_vehicle = np.zeros(10) if ext_vehicle is None else np.asarray(ext_vehicle, float)
     ext_hist = np.zeros(n_steps + 1) if ext_hist is None else np.asarray(ext_hist, float)
-    M, C = track.M, track.C
     status, step = newmark.run_coupled(
-        M.indptr.astype(np.int64), M.indices.astype(np.int64), M.data,
-        C.indptr.astype(np.int64), C.indices.astype(np.int64), C.data,
-        fac.Lp, fac.Li, fac.Lx, fac.Up, fac.Ui, fac.Ux, fac.Udinv, fac.Gt,
+        fac.Ei, fac.EMx, fac.ECx,
+        fac.Lp, fac.Li, fac.Lx, fac.Up, fac.Ui, fac.Ux, fac.Udinv, fac.Gt, fac.gt_lo, fac.gt_hi,
         track.elem_dof, track.elem_x0, track.elem_len, track.elem_phi,
         vm.M, vm.C, p.Kvinv, vm.gravity_force, WHEEL_DOF.astype(np.int64),
         wheel_x0, float(speed), dt, int(n_steps), kh, s["corrugation_amplitude"], s["corrugation_wavelength"],

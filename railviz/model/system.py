@@ -30,6 +30,18 @@ class Factored:
     Ux: np.ndarray
     Udinv: np.ndarray
     Gt: np.ndarray      # (2 n_nodes, n) rows of Keff^-1 for rail DOFs, node order
+    gt_lo: np.ndarray   # (2 n_nodes,) first index where |Gt row| > GT_TOL * its peak
+    gt_hi: np.ndarray   # (2 n_nodes,) one past the last such index
+    Ei: np.ndarray      # (slots, n) ELLPACK pattern shared by M and C ...
+    EMx: np.ndarray     # ... M values on it [kg]
+    ECx: np.ndarray     # ... C values on it [N s/m]
+    static_lu: object   # SuperLU of the static track stiffness K (for static equilibrium)
+
+
+# Entries of a row of Keff^-1 below this fraction of the row's peak are skipped when the contact
+# forces' response is added: the effective stiffness (mass-dominated at small dt) makes the rows
+# decay exponentially, and 1e-18 is far below double-precision rounding of the result.
+GT_TOL = 1e-18
 
 
 def _strip_diagonal(m: sp.csc_matrix):
@@ -56,8 +68,33 @@ def factor_effective(track: TrackModel, dt: float) -> Factored:
     E = np.zeros((n, rail_dofs.size))
     E[rail_dofs, np.arange(rail_dofs.size)] = 1.0
     Gt = np.ascontiguousarray(lu.solve(E).T)
+    big = np.abs(Gt) > GT_TOL * np.abs(Gt).max(axis=1, keepdims=True)
+    gt_lo = np.argmax(big, axis=1).astype(np.int64)
+    gt_hi = (n - np.argmax(big[:, ::-1], axis=1)).astype(np.int64)
+    Ei, EMx, ECx = ellpack_pair(track.M, track.C)
+    static_lu = sla.splu(track.K.tocsc())
     return Factored(L.indptr.astype(np.int64), L.indices.astype(np.int64), L.data.copy(),
-                    U.indptr.astype(np.int64), U.indices.astype(np.int64), U.data.copy(), 1.0 / ud, Gt)
+                    U.indptr.astype(np.int64), U.indices.astype(np.int64), U.data.copy(), 1.0 / ud, Gt,
+                    gt_lo, gt_hi, Ei, EMx, ECx,
+                    static_lu)
+
+
+def ellpack_pair(A: sp.spmatrix, B: sp.spmatrix):
+    """A and B on their common sparsity pattern in ELLPACK form: (idx, a_values, b_values), each
+    (slots, n); row i's padding entries point at column i with value 0."""
+    pattern = (abs(A) + abs(B)).tocsr()
+    pattern.sort_indices()
+    n = pattern.shape[0]
+    counts = np.diff(pattern.indptr)
+    slots = int(counts.max())
+    rows = np.repeat(np.arange(n), counts)
+    slot = np.arange(pattern.nnz) - np.repeat(pattern.indptr[:-1], counts)
+    idx = np.tile(np.arange(n, dtype=np.int64), (slots, 1))
+    idx[slot, rows] = pattern.indices
+    va, vb = np.zeros((slots, n)), np.zeros((slots, n))
+    va[slot, rows] = np.asarray(A.tocsr()[rows, pattern.indices]).ravel()
+    vb[slot, rows] = np.asarray(B.tocsr()[rows, pattern.indices]).ravel()
+    return idx, va, vb
 
 
 def contact_vectors(track: TrackModel, wheel_x: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -75,41 +112,50 @@ def roughness(settings: dict, x) -> np.ndarray:
     return settings["corrugation_amplitude"] * np.sin(2 * np.pi * np.asarray(x) / settings["corrugation_wavelength"])
 
 
-def static_equilibrium(track: TrackModel, vehicle: VehicleModel, wheel_x, kh: float, rough):
-    """Static equilibrium of vehicle on track with Hertz contact (Newton on the coupled system).
+def static_equilibrium(track: TrackModel, vehicle: VehicleModel, wheel_x, kh: float, rough, static_lu=None):
+    """Static equilibrium of vehicle on track with Hertz contact.
 
+    The vehicle is condensed onto its wheels (F = F0 - S z: wheel loads as a function of the wheel
+    displacements z), the track onto the contact points (w = C F, C = P^T K^-1 P), and the four
+    contact equations F = K_H (z - w + r)^1.5 are solved by Newton's method.
     Returns (u_track [m], u_vehicle [m, rad], contact forces [N], compressions [m]).
     """
+    lu = static_lu if static_lu is not None else sla.splu(track.K.tocsc())
     nt = track.n_dof
-    n = nt + vehicle.K.shape[0]
-    K = sp.block_diag([track.K, sp.csr_matrix(vehicle.K)], format="csr")
-    f = np.zeros(n)
-    f[nt:] = vehicle.gravity_force
-    G = np.zeros((len(wheel_x), n))
+    nw = len(wheel_x)
+    P = np.zeros((nt, nw))
     for i, (dofs, Nw) in enumerate(contact_vectors(track, wheel_x)):
-        G[i, dofs] = -Nw
-        G[i, nt + WHEEL_DOF[i]] = 1.0
-    Gs = sp.csr_matrix(G)
+        P[dofs, i] = Nw
+    KtP = lu.solve(P)                       # track response to unit contact forces
+    Cs = P.T @ KtP                          # (nw, nw) m/N
+    Kv, f = vehicle.K, vehicle.gravity_force
+    I = np.setdiff1d(np.arange(Kv.shape[0]), WHEEL_DOF)
+    W = WHEEL_DOF
+    KII_inv = np.linalg.inv(Kv[np.ix_(I, I)])
+    S = Kv[np.ix_(W, W)] - Kv[np.ix_(W, I)] @ KII_inv @ Kv[np.ix_(I, W)]
+    F0 = f[W] - Kv[np.ix_(W, I)] @ KII_inv @ f[I]
     rough = np.asarray(rough, float)
     p0 = vehicle.static_wheel_load
-    k = np.full(len(wheel_x), 1.5 * kh ** (2 / 3) * p0 ** (1 / 3))
-    # linearised first guess around the nominal static load, then Newton
-    d0 = (p0 / kh) ** (2 / 3)
-    u = sla.spsolve((K + Gs.T @ sp.diags(k) @ Gs).tocsc(), f - Gs.T @ (p0 + k * (rough - d0)))
-    for _ in range(50):
-        delta = G @ u + rough
-        F = kh * np.clip(delta, 0, None) ** 1.5
-        k = 1.5 * kh * np.sqrt(np.clip(delta, 0, None))
-        R = K @ u - f + G.T @ F
-        du = sla.spsolve((K + Gs.T @ sp.diags(k) @ Gs).tocsc(), -R)
-        u += du
-        if np.max(np.abs(du)) < 1e-14:
+    z = Cs @ np.full(nw, p0) + (p0 / kh) ** (2 / 3) - rough
+    Id = np.eye(nw)
+    for _ in range(100):
+        F = F0 - S @ z
+        delta = z - Cs @ F + rough
+        dpos = np.clip(delta, 0, None)
+        R = F - kh * dpos ** 1.5
+        J = -S - np.diag(1.5 * kh * np.sqrt(dpos)) @ (Id + Cs @ S)
+        dz = np.linalg.solve(J, -R)
+        z += dz
+        if np.max(np.abs(dz)) < 1e-15:
             break
     else:
         raise SimulationError("static equilibrium did not converge; check the vehicle and contact values")
-    delta = G @ u + rough
-    F = kh * np.clip(delta, 0, None) ** 1.5
-    return u[:nt], u[nt:], F, delta
+    F = F0 - S @ z
+    delta = z - Cs @ F + rough
+    uv = np.zeros(Kv.shape[0])
+    uv[W] = z
+    uv[I] = KII_inv @ (f[I] - Kv[np.ix_(I, W)] @ z)
+    return KtP @ F, uv, F, delta
 
 
 @lru_cache(maxsize=16)
