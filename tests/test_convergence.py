@@ -1,0 +1,64 @@
+"""dt and mesh convergence of delta_dyn and z_sl at 250 km/h (aln668), issue 2.
+
+Halving dt (6e-5 -> 3e-5 s) or the element size (elements_per_bay 4 -> 8) must change the
+Annex A outputs by < 1 %.  This holds on a smooth rail and on a corrugation that dt resolves;
+with the paper's 5 mm corrugation dt = 6e-5 s cannot resolve the excitation (1.2 steps per
+wavelength, above the step's Nyquist limit), so there the outputs depend on dt and a warning is
+emitted -- checked below so that the limitation stays documented.  The full table (elements per
+bay 1..8, dt 6e-5..1.5e-5) is printed by ``python benchmarks/convergence.py``.
+"""
+import warnings
+
+import pytest
+
+import railviz
+from railviz.simulate import RailvizWarning
+
+SPEED = 250.0
+SURFACES = {
+    "smooth": {"settings.corrugation_amplitude": 0.0},
+    # 0.025 mm at 0.2 m: 347 Hz at 250 km/h, 48 steps per wavelength at dt = 6e-5 s
+    "resolved": {"settings.corrugation_amplitude": 0.025e-3, "settings.corrugation_wavelength": 0.2},
+}
+
+
+def _run(surface, epb=4, dt=6e-5):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RailvizWarning)
+        r = railviz.simulate("aln668", SPEED, **surface, **{"settings.elements_per_bay": epb, "settings.dt": dt})
+    return r.delta_dyn, r.z_sl
+
+
+def _rel(a, b):
+    return abs(a / b - 1)
+
+
+@pytest.mark.parametrize("surface", [
+    "smooth", pytest.param("resolved", marks=pytest.mark.slow)])
+def test_halving_dt_and_element_size_changes_outputs_by_less_than_1_percent(surface):
+    base = _run(SURFACES[surface])
+    half_dt = _run(SURFACES[surface], dt=3e-5)
+    fine = _run(SURFACES[surface], epb=8)
+    for other in (half_dt, fine):
+        assert _rel(other[0], base[0]) < 0.01, (surface, base, other)     # delta_dyn
+        assert _rel(other[1], base[1]) < 0.01, (surface, base, other)     # z_sl
+    assert base[0] > 1.05          # the sleeper-passing excitation is there: not a trivial 1.0
+
+
+def test_coarse_mesh_is_not_converged():
+    """The test above can fail: one or two elements per bay are off by several % (the shape
+    functions miss the rail's local shear deflection under the wheel inside an element)."""
+    base = _run(SURFACES["smooth"])
+    coarse = _run(SURFACES["smooth"], epb=2)
+    assert _rel(coarse[0], base[0]) > 0.02
+
+
+@pytest.mark.slow
+def test_paper_corrugation_is_aliased_at_paper_dt():
+    """Documented limitation: 5 mm at dt = 6e-5 s; the run warns and delta_dyn moves > 2 % with dt."""
+    with pytest.warns(RailvizWarning, match="under-resolved"):
+        a = railviz.simulate("aln668", SPEED).delta_dyn
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RailvizWarning)
+        b = railviz.simulate("aln668", SPEED, **{"settings.dt": 3e-5}).delta_dyn
+    assert _rel(a, b) > 0.02
