@@ -5,7 +5,9 @@ Public API: :func:`simulate`, :func:`load_scenario`; analyses in :mod:`railviz.a
 from .errors import ScenarioError, SimulationError, UserError
 from .scenario import Scenario, available_scenarios, available_vehicles, load_scenario
 from .simulate import RailvizWarning, Result, simulate
+from .analysis.sweep import SweepResult, grid, sweep
 
 __all__ = ["simulate", "Result", "load_scenario", "Scenario", "available_scenarios", "available_vehicles",
            "ScenarioError", "SimulationError", "UserError", "RailvizWarning"]
+__all__ += ["sweep", "grid", "SweepResult"]
 __version__ = "0.1.0"

@@ -1,0 +1,115 @@
+"""Critical speed of a sweep: the dominant local maximum of a response curve y(V) and its range.
+
+Definitions (used by :func:`railviz.sweep` for z_sl(V) and for delta_dyn(V)):
+
+* **Critical speed V_c**: the interior local maximum of y(V) with the largest *topographic
+  prominence* (the height of the peak above the higher of the two lowest points that separate it
+  from higher ground on either side, or from the ends of the sweep).  The ends of the sweep are
+  never peaks: the falling branch at low speed (Fig. 3a, 40-120 km/h) is not a critical speed.
+* **Critical range [V_low, V_high]**: each flank of the peak is measured against its own foot,
+  the lowest point between the peak and higher ground on that side (or the end of the sweep).
+  The flank ends where the curve has fallen by :data:`RANGE_FALL` (90 %) of the way from the peak
+  down to that foot: "where the peak has fallen back to the local baseline", with a 10 % margin
+  so that a slowly sloping plateau (Fig. 3a past 170 km/h) does not push the end to the far
+  minimum.  Crossings are linearly interpolated between samples.  The half range (50 % fall on
+  each side, the full width at half height of each flank) is reported too.  The paper's
+  "V_c +/- 25" (scenario 2, 120-170 km/h) is read as this foot-to-foot width of the steep part.
+
+Speeds may be unevenly spaced (a coarse sweep merged with a 1 km/h refinement); they must be
+sorted.  Everything here is NumPy/SciPy on small arrays.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+RANGE_FALL = 0.9   # fraction of each flank's height (peak - foot) that defines the critical range
+
+
+@dataclass(frozen=True)
+class Peak:
+    """The dominant local maximum of y(V). Speeds in km/h, y in the curve's units."""
+
+    speed: float            # V_c
+    value: float            # y(V_c)
+    prominence: float       # y(V_c) minus the higher of the two feet (topographic prominence)
+    feet: tuple             # (y of the left foot, y of the right foot)
+    range: tuple            # (V_low, V_high) where each flank has fallen by RANGE_FALL
+    half_range: tuple       # (V_low, V_high) where each flank has fallen by half
+    index: int              # index of V_c in the (sorted) input
+
+    @property
+    def halfwidths(self) -> tuple:
+        """(V_c - V_low, V_high - V_c) of :attr:`range` [km/h]."""
+        return (self.speed - self.range[0], self.range[1] - self.speed)
+
+    def to_dict(self) -> dict:
+        return {"speed_kmh": self.speed, "value": self.value, "prominence": self.prominence,
+                "feet": list(self.feet), "range_kmh": list(self.range),
+                "half_range_kmh": list(self.half_range), "halfwidths_kmh": list(self.halfwidths)}
+
+
+def _crossing(speeds, y, i, level, direction):
+    """Interpolated speed where y, walking from index i in ``direction`` (-1 or +1), first falls
+    to ``level``; the end of the sweep if it never does."""
+    j = i
+    while 0 <= j + direction < len(y):
+        k = j + direction
+        if y[k] <= level:
+            f = (y[j] - level) / (y[j] - y[k]) if y[j] != y[k] else 0.0
+            return float(speeds[j] + f * (speeds[k] - speeds[j]))
+        j = k
+    return float(speeds[j])
+
+
+def _flank_range(speeds, y, i, feet, fall):
+    return (_crossing(speeds, y, i, y[i] - fall * (y[i] - feet[0]), -1),
+            _crossing(speeds, y, i, y[i] - fall * (y[i] - feet[1]), +1))
+
+
+def find_peaks_ranked(speeds, y) -> list[Peak]:
+    """Every interior local maximum of y(speeds) as a :class:`Peak`, most prominent first
+    (plateaus count once, at their middle sample)."""
+    from scipy.signal import find_peaks
+
+    speeds = np.asarray(speeds, float)
+    y = np.asarray(y, float)
+    if speeds.shape != y.shape or speeds.ndim != 1:
+        raise ValueError("speeds and y must be 1-D arrays of the same length")
+    if np.any(np.diff(speeds) <= 0):
+        raise ValueError("speeds must be strictly increasing")
+    if not np.all(np.isfinite(y)):
+        raise ValueError("y must be finite")
+    idx, props = find_peaks(y, prominence=0.0)
+    out = []
+    for k in np.argsort(-props["prominences"], kind="stable"):
+        i, prom = int(idx[k]), float(props["prominences"][k])
+        if prom <= 0.0:
+            continue
+        feet = (float(y[props["left_bases"][k]]), float(y[props["right_bases"][k]]))
+        out.append(Peak(speed=float(speeds[i]), value=float(y[i]), prominence=prom, feet=feet,
+                        range=_flank_range(speeds, y, i, feet, RANGE_FALL),
+                        half_range=_flank_range(speeds, y, i, feet, 0.5), index=i))
+    return out
+
+
+def dominant_peak(speeds, y) -> Peak | None:
+    """The dominant interior local maximum of y(speeds) (see the module doc), or None if y has no
+    interior local maximum (monotonic or flat curve)."""
+    ranked = find_peaks_ranked(speeds, y)
+    return ranked[0] if ranked else None
+
+
+def refinement_speeds(speeds, peak_speed: float, step: float = 1.0) -> list[float]:
+    """Speeds every ``step`` km/h strictly between the sweep speeds that neighbour ``peak_speed``
+    (the window where the true maximum of a sampled local maximum must lie), without those
+    already in ``speeds``."""
+    s = np.asarray(sorted(speeds), float)
+    i = int(np.argmin(np.abs(s - peak_speed)))
+    lo = s[i - 1] if i > 0 else s[i]
+    hi = s[i + 1] if i + 1 < len(s) else s[i]
+    have = {round(float(v), 6) for v in s}
+    n = int(np.floor((hi - lo) / step + 1e-9))
+    cand = (round(float(lo + k * step), 6) for k in range(1, n + 1))
+    return [v for v in cand if lo < v < hi and v not in have]

@@ -1,0 +1,187 @@
+"""Run many (scenario, speed) rows: serially, on local threads or processes, or on a Dask cluster.
+
+A *row* is the Annex A outputs of one :func:`railviz.simulate` run (see :func:`compute_row`).
+:func:`run_rows` looks each row up in the disk cache first, runs the missing ones, writes each to
+the cache as it finishes (so an interrupted batch resumes), and reports progress.
+
+Local pools: the kernels release the GIL (``nogil``) and the factored track is cached per process
+(``lru_cache`` in :mod:`railviz.model.system`), so threads share one factorization and one
+compiled kernel; processes each pay the imports, the JIT-cache load and the factorization.  The
+default is the faster of the two as measured by ``python -m railviz.bench --only sweep`` on the
+2-core development machine (see :data:`DEFAULT_POOL`).  Dask is imported only when a scheduler
+is given.
+"""
+from __future__ import annotations
+
+import os
+import warnings
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
+
+from ..errors import SimulationError, UserError
+from .cache import RowCache
+
+POOLS = ("threads", "processes")
+CONNECT_TIMEOUT = "10s"  # to a Dask scheduler
+DEFAULT_POOL = "threads"
+ROW_FIELDS = ("speed_kmh", "delta_dyn", "z_sl_mm", "contact_force_max_kN", "contact_force_min_kN",
+              "contact_loss", "wall_s", "n_steps")
+
+
+def compute_row(scenario, speed_kmh: float) -> dict:
+    """One run's Annex A outputs (keys :data:`ROW_FIELDS`; kN, mm, s)."""
+    from ..simulate import simulate
+
+    try:
+        s = simulate(scenario, speed_kmh).summary()
+    except SimulationError as exc:
+        raise SimulationError(f"{scenario.name} at {speed_kmh:g} km/h: {exc}") from None
+    return {k: s[k] for k in ROW_FIELDS}
+
+
+def compute_row_quiet(scenario, speed_kmh: float) -> dict:
+    """:func:`compute_row` without the per-run warnings (for single-threaded worker processes)."""
+    from ..simulate import RailvizWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RailvizWarning)
+        return compute_row(scenario, speed_kmh)
+
+
+def default_workers() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _check_workers(workers, pool):
+    if workers is None:
+        workers = default_workers()
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise UserError(f"workers = {workers!r} is not allowed: must be an integer >= 1")
+    pool = DEFAULT_POOL if pool is None else pool
+    if pool not in POOLS:
+        raise UserError(f"pool = {pool!r} is not allowed: must be one of {', '.join(POOLS)}")
+    return workers, pool
+
+
+def _local_pool(pool: str, workers: int):
+    if pool == "threads":
+        return ThreadPoolExecutor(workers, thread_name_prefix="railviz-sweep"), compute_row
+    import multiprocessing as mp
+
+    # forkserver: safe when the caller has threads (dashboard, Dask client); children load the
+    # JIT cache and factor the track once each
+    ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
+    return ProcessPoolExecutor(workers, mp_context=ctx), compute_row_quiet
+
+
+def _dask_client(scheduler):
+    try:
+        from distributed import Client
+    except ImportError:  # pragma: no cover - optional dependency
+        raise UserError("--scheduler needs dask.distributed: pip install 'railviz[dask]'") from None
+    if isinstance(scheduler, Client):
+        return scheduler, False
+    if not isinstance(scheduler, str) or not scheduler:
+        raise UserError(f"scheduler = {scheduler!r} is not allowed: give an address like tcp://HOST:8786 "
+                        f"or a distributed.Client")
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT), True
+    except (OSError, TimeoutError) as exc:
+        raise UserError(f"scheduler {scheduler!r}: cannot connect ({exc})") from None
+
+
+class Batch:
+    """Counters of one :func:`run_rows` call (for results and progress bars)."""
+
+    def __init__(self):
+        self.n_cached = 0
+        self.n_computed = 0
+        self.workers = 0
+        self.pool = ""
+
+
+def run_rows(tasks, *, workers=None, pool=None, scheduler=None, cache=True, cache_dir=None, progress=None,
+             done_before: int = 0, total: int | None = None, batch: Batch | None = None) -> list[dict]:
+    """Rows for ``tasks`` = [(Scenario, speed_kmh), ...], in task order.
+
+    workers: local workers (default: the usable cores; 1 = in this thread).  pool: ``"threads"`` or
+    ``"processes"`` (default :data:`DEFAULT_POOL`).  scheduler: a Dask scheduler address or
+    ``distributed.Client`` (then workers/pool are ignored).  cache / cache_dir: see
+    :mod:`railviz.analysis.cache`.  progress(done, total) is called in this thread as rows arrive;
+    done_before/total let several batches share one bar.
+    """
+    workers, pool = _check_workers(workers, pool)
+    batch = batch or Batch()
+    total = len(tasks) + done_before if total is None else total
+    caches = {}
+    out: list = [None] * len(tasks)
+    todo = []
+    for i, (sc, v) in enumerate(tasks):
+        c = caches.setdefault(sc.digest(), RowCache(sc, cache_dir)) if cache else None
+        row = c.get(v) if c is not None else None
+        if row is not None:
+            out[i] = row
+            batch.n_cached += 1
+        else:
+            todo.append(i)
+    done = done_before + len(tasks) - len(todo)
+    if progress:
+        progress(done, total)
+
+    def finish(i, row):
+        nonlocal done
+        out[i] = row
+        batch.n_computed += 1
+        if cache:
+            caches[tasks[i][0].digest()].put(row)
+        done += 1
+        if progress:
+            progress(done, total)
+
+    # longest runs (lowest speeds) first: better load balance
+    todo.sort(key=lambda i: tasks[i][1])
+    if not todo:
+        return out
+    if scheduler is not None:
+        batch.pool, batch.workers = "dask", 0
+        _run_dask(tasks, todo, scheduler, finish, batch)
+        return out
+    batch.workers, batch.pool = min(workers, len(todo)), pool
+    from ..simulate import RailvizWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RailvizWarning)  # one aggregated warning per sweep instead
+        if batch.workers == 1:
+            batch.pool = "serial"
+            for i in todo:
+                finish(i, compute_row(*tasks[i]))
+            return out
+        ex, fn = _local_pool(pool, batch.workers)
+        try:
+            pending = {ex.submit(fn, *tasks[i]): i for i in todo}
+            while pending:
+                ready, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for f in ready:
+                    finish(pending.pop(f), f.result())
+        finally:
+            ex.shutdown(wait=True, cancel_futures=True)
+    return out
+
+
+def _run_dask(tasks, todo, scheduler, finish, batch):
+    from distributed import as_completed
+
+    client, owned = _dask_client(scheduler)
+    try:
+        batch.workers = len(client.scheduler_info().get("workers", {}))
+        futs = {}
+        for i in todo:
+            sc, v = tasks[i]
+            futs[client.submit(compute_row_quiet, sc, v, pure=False)] = i
+        for f in as_completed(list(futs)):
+            finish(futs[f], f.result())
+    finally:
+        if owned:
+            client.close()

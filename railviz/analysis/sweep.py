@@ -1,0 +1,294 @@
+"""Speed sweeps (the paper's Figs. 2 and 3) and speed x parameter grids.
+
+``sweep(scenario, speeds)`` runs one constant-speed simulation per speed (in parallel, cached on
+disk, see :mod:`railviz.analysis.runner` and :mod:`railviz.analysis.cache`), finds the critical
+speed as the dominant local maximum of z_sl(V) and of delta_dyn(V)
+(:mod:`railviz.analysis.critical`), refines it with 1 km/h steps around each peak, and returns a
+:class:`SweepResult`.  ``grid(scenario, speeds, key, values)`` does the same for every value of
+one scenario parameter (e.g. ``track.pad_stiffness``), all runs in one batch.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import UserError
+from ..scenario import Scenario, load_scenario
+from .critical import Peak, find_peaks_ranked, refinement_speeds
+from .runner import Batch, run_rows
+
+MAX_SPEED_KMH = 1000.0
+
+
+def paper_speeds(start: float = 40.0, stop: float = 450.0, step: float = 5.0) -> list[float]:
+    """start, start+step, ..., stop [km/h] (inclusive when stop is on the grid): the paper's 83 speeds."""
+    for name, v in (("from", start), ("to", stop), ("step", step)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v)):
+            raise UserError(f"--{name} = {v!r} is not allowed: must be a number")
+    if step <= 0:
+        raise UserError(f"--step = {step:g} is not allowed: must be > 0 km/h")
+    if stop < start:
+        raise UserError(f"--to = {stop:g} is not allowed: must be >= --from ({start:g} km/h)")
+    n = int(math.floor((stop - start) / step + 1e-9))
+    return [round(start + k * step, 6) for k in range(n + 1)]
+
+
+def _check_speeds(speeds) -> list[float]:
+    try:
+        out = sorted({round(float(v), 6) for v in speeds})
+    except (TypeError, ValueError):
+        raise UserError(f"speeds = {speeds!r} is not allowed: must be numbers in km/h") from None
+    if not out:
+        raise UserError("speeds is empty: give at least one speed in km/h")
+    bad = [v for v in out if not (math.isfinite(v) and 0 < v <= MAX_SPEED_KMH)]
+    if bad:
+        raise UserError(f"speed = {bad[0]!r} km/h is not allowed: must be > 0 and <= {MAX_SPEED_KMH:g}")
+    return out
+
+
+def _refine_step(refine) -> float | None:
+    if refine is False or refine is None:
+        return None
+    if refine is True:
+        return 1.0
+    if isinstance(refine, (int, float)) and math.isfinite(refine) and refine > 0:
+        return float(refine)
+    raise UserError(f"refine = {refine!r} is not allowed: True, False or a step > 0 in km/h")
+
+
+def _ranked(rows, key) -> list[Peak]:
+    if len(rows) < 3:
+        return []
+    return find_peaks_ranked([r["speed_kmh"] for r in rows], [r[key] for r in rows])
+
+
+def _peaks(rows):
+    """(dominant peak of z_sl, dominant peak of delta_dyn), None where a curve has none."""
+    return tuple((_ranked(rows, k) or [None])[0] for k in ("z_sl_mm", "delta_dyn"))
+
+
+@dataclass
+class SweepResult:
+    """One scenario over speeds. Rows: dicts with speed_kmh, delta_dyn [-], z_sl_mm [mm],
+    contact_force_max_kN / _min_kN [kN], contact_loss, wall_s [s], n_steps."""
+
+    scenario: str
+    digest: str
+    smooth: bool
+    rows: list                 # the requested speeds, ascending
+    refined_rows: list = field(default_factory=list)   # the extra 1 km/h rows around the peaks
+    wall_s: float = 0.0        # wall time of this call [s]
+    n_cached: int = 0
+    n_computed: int = 0
+    workers: int = 0
+    pool: str = ""
+    warnings: list = field(default_factory=list)
+    overrides: dict = field(default_factory=dict)
+
+    @property
+    def all_rows(self) -> list:
+        """rows and refined_rows merged, ascending speed."""
+        return sorted(self.rows + self.refined_rows, key=lambda r: r["speed_kmh"])
+
+    @property
+    def peak_z_sl(self) -> Peak | None:
+        """Dominant peak of z_sl(V) [mm] over all rows."""
+        return _peaks(self.all_rows)[0]
+
+    @property
+    def peak_delta_dyn(self) -> Peak | None:
+        """Dominant peak of delta_dyn(V) over all rows."""
+        return _peaks(self.all_rows)[1]
+
+    @property
+    def critical_speed_kmh(self) -> float | None:
+        """Critical speed from z_sl(V) [km/h] (None if z_sl has no interior local maximum)."""
+        p = self.peak_z_sl
+        return p.speed if p else None
+
+    @property
+    def critical_speed_delta_kmh(self) -> float | None:
+        """Critical speed from delta_dyn(V) [km/h]."""
+        p = self.peak_delta_dyn
+        return p.speed if p else None
+
+    @property
+    def critical_range_kmh(self) -> list | None:
+        """[low, high] km/h where z_sl falls back to the peak's local baseline (see critical.py)."""
+        p = self.peak_z_sl
+        return [round(p.range[0], 3), round(p.range[1], 3)] if p else None
+
+    def to_frame(self):
+        """All rows as a DataFrame, ascending speed, with a boolean column ``refined``."""
+        import pandas as pd
+
+        df = pd.DataFrame(self.all_rows)
+        refined = {r["speed_kmh"] for r in self.refined_rows}
+        df["refined"] = df["speed_kmh"].isin(refined)
+        return df
+
+    def to_csv(self, path) -> None:
+        self.to_frame().to_csv(path, index=False)
+
+    def summary(self) -> dict:
+        """The JSON object ``railviz sweep --json`` prints (promised keys first)."""
+        pz, pd_ = _peaks(self.all_rows)
+        return {
+            "scenario": self.scenario,
+            "critical_speed_kmh": pz.speed if pz else None,
+            "critical_speed_delta_kmh": pd_.speed if pd_ else None,
+            "critical_range_kmh": self.critical_range_kmh,
+            "rows": self.rows,
+            "refined_rows": self.refined_rows,
+            "wall_s": self.wall_s,
+            "peak_z_sl": pz.to_dict() if pz else None,
+            "peak_delta_dyn": pd_.to_dict() if pd_ else None,
+            "z_sl_peaks": [{"speed_kmh": p.speed, "z_sl_mm": p.value, "prominence_mm": p.prominence}
+                           for p in _ranked(self.all_rows, "z_sl_mm")[:4]],
+            "smooth": self.smooth,
+            "overrides": self.overrides,
+            "digest": self.digest,
+            "n_cached": self.n_cached,
+            "n_computed": self.n_computed,
+            "workers": self.workers,
+            "pool": self.pool,
+            "warnings": list(self.warnings),
+        }
+
+
+def _scenario(scenario, smooth, overrides) -> Scenario:
+    sc = load_scenario(scenario).with_overrides(overrides)
+    if smooth:
+        sc = sc.with_overrides({"settings.corrugation_amplitude": 0.0})
+    return sc
+
+
+ALIAS_BAND_HZ = 300.0  # the coupled vehicle/track modes lie below this (paper: 90, 108, 200, 300 Hz)
+
+
+def corrugation_alias_hz(settings: dict, speed_kmh: float) -> float:
+    """Frequency [Hz] at which the corrugation's passing frequency V/lambda appears in a record
+    sampled every dt (folded into [0, 1/(2 dt)]).  Where it falls in the vehicle/track band, the
+    under-resolved corrugation excites the coupled modes at a frequency that is an artefact of dt."""
+    fs = 1.0 / settings["dt"]
+    f = speed_kmh / 3.6 / settings["corrugation_wavelength"]
+    return float(abs(f - round(f / fs) * fs))
+
+
+def _corrugation_note(sc: Scenario, speeds) -> list:
+    from ..simulate import corrugation_warning
+
+    s = sc.settings
+    hits = [v for v in speeds if corrugation_warning(s, v / 3.6)]
+    if not hits:
+        return []
+    notes = [f"corrugation under-resolved at {len(hits)} of {len(speeds)} speeds (from {min(hits):g} km/h): "
+             + corrugation_warning(s, min(hits) / 3.6)]
+    band = [v for v in hits if corrugation_alias_hz(s, v) < ALIAS_BAND_HZ]
+    if band:
+        notes.append(f"at {', '.join(f'{v:g}' for v in band)} km/h the corrugation sampled every dt = {s['dt']:g} s "
+                     f"appears below {ALIAS_BAND_HZ:g} Hz, in the band of the coupled vehicle/track modes: peaks "
+                     f"there are artefacts of the time step (compare --smooth)")
+    return notes
+
+
+def _run_many(scs, speeds, refine, opts, batch, t0) -> list[SweepResult]:
+    """Coarse rows for every scenario in one batch, then one batch of refinement rows."""
+    tasks = [(sc, v) for sc in scs for v in speeds]
+    rows = run_rows(tasks, batch=batch, **opts)
+    coarse = [rows[k * len(speeds):(k + 1) * len(speeds)] for k in range(len(scs))]
+    step = _refine_step(refine)
+    extra = [[] for _ in scs]
+    if step is not None and len(speeds) >= 3:
+        for k, sc in enumerate(scs):
+            want = set()
+            for p in _peaks(coarse[k]):
+                if p is not None:
+                    want.update(refinement_speeds(speeds, p.speed, step))
+            extra[k] = sorted(want)
+        tasks2 = [(sc, v) for k, sc in enumerate(scs) for v in extra[k]]
+        if tasks2:
+            rows2 = run_rows(tasks2, batch=batch, done_before=len(tasks), total=len(tasks) + len(tasks2), **opts)
+            it = iter(rows2)
+            extra = [[next(it) for _ in e] for e in extra]
+    wall = time.perf_counter() - t0
+    return [SweepResult(sc.name, sc.digest(), sc.settings["corrugation_amplitude"] == 0.0, coarse[k], extra[k],
+                        wall, batch.n_cached, batch.n_computed, batch.workers, batch.pool,
+                        _corrugation_note(sc, speeds)) for k, sc in enumerate(scs)]
+
+
+def sweep(scenario, speeds=None, *, workers=None, cache=True, cache_dir=None, progress=None, scheduler=None,
+          smooth=False, refine=True, pool=None, **overrides) -> SweepResult:
+    """Run ``scenario`` at each of ``speeds`` [km/h] (default: 40..450 step 5, the paper's) and find
+    the critical speed.
+
+    workers: local parallel workers (default: usable cores; 1 = serial).  pool: "threads" or
+    "processes" (default: the measured faster, see runner.DEFAULT_POOL).  scheduler: a Dask
+    scheduler address ("tcp://HOST:8786") or a ``distributed.Client``.  cache: reuse and store rows
+    in ``cache_dir`` (default ``$RAILVIZ_CACHE`` or ``./.railviz-cache``).  progress(done, total):
+    called as rows arrive.  smooth: corrugation amplitude 0.  refine: True (1 km/h), False, or a
+    step [km/h] for the extra runs around the z_sl and delta_dyn peaks.  overrides: scenario
+    values, e.g. ``pad_stiffness=1e8`` or ``**{"track.pad_stiffness": 1e8}``.
+    """
+    t0 = time.perf_counter()
+    sc = _scenario(scenario, smooth, overrides)
+    speeds = _check_speeds(paper_speeds() if speeds is None else speeds)
+    opts = dict(workers=workers, pool=pool, scheduler=scheduler, cache=cache, cache_dir=cache_dir, progress=progress)
+    res = _run_many([sc], speeds, refine, opts, Batch(), t0)[0]
+    res.overrides = {str(k): v for k, v in overrides.items()}
+    return res
+
+
+@dataclass
+class GridResult:
+    """Sweeps of one scenario for each value of ``param_key`` (e.g. ``track.pad_stiffness``)."""
+
+    scenario: str
+    param_key: str
+    values: list
+    results: list              # SweepResult per value, same order
+    wall_s: float = 0.0
+
+    @property
+    def critical_speeds_kmh(self) -> dict:
+        """{value: critical speed from z_sl [km/h] or None}."""
+        return {v: r.critical_speed_kmh for v, r in zip(self.values, self.results)}
+
+    def to_frame(self):
+        """Every row with a column named after ``param_key``."""
+        import pandas as pd
+
+        frames = []
+        for v, r in zip(self.values, self.results):
+            df = r.to_frame()
+            df.insert(0, self.param_key, v)
+            frames.append(df)
+        return pd.concat(frames, ignore_index=True)
+
+    def summary(self) -> dict:
+        return {"scenario": self.scenario, "param_key": self.param_key, "values": list(self.values),
+                "critical_speed_kmh": [r.critical_speed_kmh for r in self.results],
+                "critical_speed_delta_kmh": [r.critical_speed_delta_kmh for r in self.results],
+                "critical_range_kmh": [r.critical_range_kmh for r in self.results],
+                "sweeps": [r.summary() for r in self.results], "wall_s": self.wall_s}
+
+
+def grid(scenario, speeds, param_key: str, values, *, workers=None, cache=True, cache_dir=None, progress=None,
+         scheduler=None, smooth=False, refine=False, pool=None, **overrides) -> GridResult:
+    """Speed x parameter grid: a sweep of ``scenario`` over ``speeds`` [km/h] for each of ``values``
+    of ``param_key`` (e.g. ``"track.pad_stiffness"``, ``"track.ballast_stiffness"``; SI units).
+    All runs go in one batch (local pool or Dask ``scheduler``); other arguments as :func:`sweep`
+    (refine is off by default here)."""
+    t0 = time.perf_counter()
+    base = _scenario(scenario, smooth, overrides)
+    values = list(values)
+    if not values:
+        raise UserError(f"grid: no values given for {param_key}")
+    scs = [base.with_overrides({param_key: v}) for v in values]
+    speeds = _check_speeds(speeds)
+    opts = dict(workers=workers, pool=pool, scheduler=scheduler, cache=cache, cache_dir=cache_dir, progress=progress)
+    results = _run_many(scs, speeds, refine, opts, Batch(), t0)
+    return GridResult(base.name, param_key, values, results, time.perf_counter() - t0)

@@ -1,0 +1,79 @@
+"""z_sl(V) and delta_dyn(V) side by side, like the paper's Figs. 2 and 3, critical speed marked.
+
+``figure(result)`` takes a :class:`railviz.analysis.sweep.SweepResult` and returns a HoloViews
+layout; ``railviz plot sweep SCENARIO --out FILE.html`` runs (or reads from the cache) the sweep
+and saves the layout with ``hv.save``.
+"""
+from __future__ import annotations
+
+
+def _panel(hv, rows, refined, ykey, ylabel, peak, color):
+    pts = [(r["speed_kmh"], r[ykey]) for r in rows]
+    curve = hv.Curve(pts, "V", ylabel).opts(color=color, line_width=2)
+    coarse = hv.Scatter([p for p, r in zip(pts, rows) if r["speed_kmh"] not in refined], "V", ylabel)
+    fine = hv.Scatter([p for p, r in zip(pts, rows) if r["speed_kmh"] in refined], "V", ylabel)
+    over = curve * coarse.opts(color=color, size=5) * fine.opts(color="black", size=4, marker="x")
+    if peak is not None:
+        lo, hi = peak.range
+        over = (hv.VSpan(lo, hi).opts(color="orange", alpha=0.15)
+                * over
+                * hv.VLine(peak.speed).opts(color="red", line_dash="dashed", line_width=1.5)
+                * hv.Text(peak.speed, peak.value, f" V_c = {peak.speed:g} km/h", halign="left", valign="bottom")
+                .opts(text_color="red", text_font_size="10pt"))
+    return over
+
+
+def figure(result, width: int = 520, height: int = 380):
+    """HoloViews layout: (a) sleeper deflection z_sl [mm] and (b) delta_dyn [-] against speed
+    [km/h]; red dashed line at the critical speed of each curve, shaded critical range
+    (where the peak falls back to its local baseline), refinement points as crosses."""
+    import holoviews as hv
+
+    hv.extension("bokeh", logo=False)
+    rows = result.all_rows
+    refined = {r["speed_kmh"] for r in result.refined_rows}
+    v = hv.Dimension("V", label="train speed", unit="km/h")
+    tag = f"{result.scenario}{' (smooth rail)' if result.smooth else ''}"
+    a = _panel(hv, rows, refined, "z_sl_mm", hv.Dimension("z_sl", label="sleeper deflection z_sl", unit="mm"),
+               result.peak_z_sl, "#1f77b4")
+    b = _panel(hv, rows, refined, "delta_dyn", hv.Dimension("delta_dyn", label="dynamic amplification δ_dyn"),
+               result.peak_delta_dyn, "#2ca02c")
+    opts = dict(width=width, height=height, show_grid=True, tools=["hover"])
+    a = a.redim(V=v).opts(hv.opts.Overlay(title=f"(a) {tag}: z_sl(V)", **opts))
+    b = b.redim(V=v).opts(hv.opts.Overlay(title=f"(b) {tag}: δ_dyn(V)", **opts))
+    return (a + b).opts(shared_axes=False)
+
+
+def save(result, path) -> None:
+    """Write :func:`figure` as a standalone HTML file."""
+    import holoviews as hv
+
+    hv.save(figure(result), str(path), backend="bokeh", title=f"railviz sweep {result.scenario}")
+
+
+def _add_args(p) -> None:
+    from ..commands.sweep import add_sweep_args
+
+    add_sweep_args(p)
+    p.add_argument("--out", required=True, metavar="FILE.html", help="HTML file to write")
+
+
+def _run(args) -> int:
+    import sys
+
+    from ..commands.sweep import sweep_from_args
+    from ..errors import UserError
+
+    if not str(args.out).endswith(".html"):
+        raise UserError(f"--out {args.out!r} is not allowed: must end with .html")
+    res = sweep_from_args(args)
+    save(res, args.out)
+    sys.stderr.write(f"railviz: wrote {args.out} (critical speed {res.critical_speed_kmh} km/h)\n")
+    if args.json:
+        from ..cli import emit_json
+
+        emit_json({"out": str(args.out), **res.summary()})
+    return 0
+
+
+CLI = dict(name="sweep", help="z_sl(V) and delta_dyn(V) of a speed sweep (Figs. 2, 3)", add_args=_add_args, run=_run)

@@ -1,0 +1,179 @@
+"""Sweep API: refinement, cache hit and resume, parallel == serial, CLI and plot."""
+import json
+import math
+
+import pytest
+
+import railviz
+from railviz.analysis import runner
+from railviz.analysis.cache import RowCache, engine_version
+from railviz.analysis.sweep import corrugation_alias_hz, paper_speeds
+
+SHORT = {"settings.line_length": 30.0}   # 45 bays: fast runs, same physics per step
+
+
+def fake_row(scenario, v):
+    """Closed-form 'run': z_sl has a Lorentzian peak at 147.4 km/h on a falling branch."""
+    z = 0.1 + 2.0 / v + 0.05 / (1 + ((v - 147.4) / 6.0) ** 2)
+    d = 1.0 + 0.3 / (1 + ((v - 203.0) / 9.0) ** 2)
+    return {"speed_kmh": float(v), "delta_dyn": d, "z_sl_mm": z, "contact_force_max_kN": 60.0,
+            "contact_force_min_kN": 40.0, "contact_loss": False, "wall_s": 0.0, "n_steps": 1}
+
+
+@pytest.fixture
+def fake(monkeypatch):
+    calls = []
+
+    def row(sc, v):
+        calls.append(v)
+        return fake_row(sc, v)
+
+    monkeypatch.setattr(runner, "compute_row", row)
+    return calls
+
+
+def test_paper_speeds():
+    v = paper_speeds()
+    assert len(v) == 83 and v[0] == 40.0 and v[-1] == 450.0
+
+
+def test_refinement_finds_peaks_to_1_kmh(fake, tmp_path):
+    res = railviz.sweep("aln668", range(100, 301, 5), workers=1, cache_dir=tmp_path)
+    assert res.critical_speed_kmh == 147.0          # the 1 km/h sample nearest 147.4
+    assert res.critical_speed_delta_kmh == 203.0
+    refined = sorted(r["speed_kmh"] for r in res.refined_rows)
+    # windows between the coarse neighbours of the coarse peaks (145 and 205)
+    assert refined == [141, 142, 143, 144, 146, 147, 148, 149, 201, 202, 203, 204, 206, 207, 208, 209]
+    lo, hi = res.critical_range_kmh
+    assert lo < 147 < hi
+    s = res.summary()
+    for k in ("scenario", "critical_speed_kmh", "critical_speed_delta_kmh", "critical_range_kmh", "rows", "wall_s"):
+        assert k in s
+    json.dumps(s, allow_nan=False)
+    df = res.to_frame()
+    assert len(df) == 41 + 16 and df["refined"].sum() == 16 and df["speed_kmh"].is_monotonic_increasing
+
+
+def test_cache_hit_and_resume(fake, tmp_path):
+    speeds = [100, 110, 120, 130]
+    railviz.sweep("aln668", speeds[:2], workers=1, cache_dir=tmp_path, refine=False)
+    assert fake == [100, 110]
+    res = railviz.sweep("aln668", speeds, workers=1, cache_dir=tmp_path, refine=False)
+    assert fake == [100, 110, 120, 130]                # only the missing ones ran
+    assert (res.n_cached, res.n_computed) == (2, 2)
+    again = railviz.sweep("aln668", speeds, workers=2, cache_dir=tmp_path, refine=False)
+    assert (again.n_cached, again.n_computed) == (4, 0) and len(fake) == 4
+    assert again.rows == res.rows
+    # other values are other rows; no cache means no reads
+    railviz.sweep("aln668", speeds[:1], workers=1, cache_dir=tmp_path, refine=False, pad_stiffness=1e8)
+    railviz.sweep("aln668", speeds[:1], workers=1, cache=False, cache_dir=tmp_path, refine=False)
+    assert fake[4:] == [100, 100]
+
+
+def test_interrupted_sweep_resumes(monkeypatch, tmp_path):
+    done = []
+
+    def row(sc, v):
+        if v == 130:
+            raise KeyboardInterrupt
+        done.append(v)
+        return fake_row(sc, v)
+
+    monkeypatch.setattr(runner, "compute_row", row)
+    with pytest.raises(KeyboardInterrupt):
+        railviz.sweep("aln668", [100, 110, 120, 130, 140], workers=1, cache_dir=tmp_path, refine=False)
+    assert done == [100, 110, 120]
+    sc = railviz.load_scenario("aln668")
+    c = RowCache(sc, tmp_path)
+    c._file(140).write_text('{"speed_kmh": 14')     # a torn file is ignored
+    monkeypatch.setattr(runner, "compute_row", fake_row)
+    res = railviz.sweep("aln668", [100, 110, 120, 130, 140], workers=1, cache_dir=tmp_path, refine=False)
+    assert (res.n_cached, res.n_computed) == (3, 2)
+
+
+def test_cache_env_and_version(fake, tmp_path, monkeypatch):
+    monkeypatch.setenv("RAILVIZ_CACHE", str(tmp_path / "env"))
+    railviz.sweep("aln668", [100], workers=1, refine=False)
+    files = list((tmp_path / "env").glob("*/*.json"))
+    assert {f.name for f in files} == {"100.000000.json", "scenario.json"}
+    meta = json.loads([f for f in files if f.name == "scenario.json"][0].read_text())
+    assert meta["engine_version"] == engine_version()
+
+
+def test_user_errors(fake):
+    with pytest.raises(railviz.UserError, match="speed"):
+        railviz.sweep("aln668", [0.0, 100.0], workers=1, cache=False)
+    with pytest.raises(railviz.UserError, match="workers"):
+        railviz.sweep("aln668", [100.0], workers=0, cache=False)
+    with pytest.raises(railviz.UserError, match="pool"):
+        railviz.sweep("aln668", [100.0, 110.0], workers=2, pool="gpu", cache=False)
+    with pytest.raises(railviz.UserError, match="step"):
+        paper_speeds(40, 450, 0)
+
+
+def test_alias_frequency_closed_form():
+    s = {"dt": 6e-5, "corrugation_wavelength": 5e-3}
+    # at 300 km/h the wheel moves exactly one wavelength per step: the corrugation looks constant
+    assert corrugation_alias_hz(s, 300.0) == pytest.approx(0.0, abs=1e-6)
+    # at 298 km/h: |V/lambda - 1/dt|
+    assert corrugation_alias_hz(s, 298.0) == pytest.approx(abs(298 / 3.6 / 5e-3 - 1 / 6e-5))
+    assert corrugation_alias_hz(s, 100.0) == pytest.approx(100 / 3.6 / 5e-3)   # below Nyquist: itself
+
+
+def test_parallel_equals_serial_and_simulate(tmp_path):
+    speeds = [150.0, 230.0, 330.0]
+    kw = dict(cache=False, refine=False, smooth=True, **SHORT)
+    serial = railviz.sweep("aln668", speeds, workers=1, **kw)
+    threads = railviz.sweep("aln668", speeds, workers=2, pool="threads", **kw)
+    procs = railviz.sweep("aln668", speeds, workers=2, pool="processes", **kw)
+    assert (serial.pool, threads.pool, procs.pool) == ("serial", "threads", "processes")
+
+    def strip(rows):
+        return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+    assert strip(threads.rows) == strip(serial.rows) == strip(procs.rows)
+    ref = railviz.simulate("aln668", 230.0, corrugation_amplitude=0.0, **SHORT)
+    row = serial.rows[1]
+    assert row["z_sl_mm"] == ref.z_sl * 1e3 and row["delta_dyn"] == ref.delta_dyn
+    assert row["contact_force_max_kN"] == ref.contact_force.max() / 1e3
+
+
+def test_cli_json_csv_and_errors(tmp_path, capsys):
+    from railviz.cli import main
+
+    out = tmp_path / "s.csv"
+    argv = ["sweep", "aln668", "--from", "200", "--to", "300", "--step", "50", "--smooth", "--no-refine",
+            "--cache-dir", str(tmp_path / "c"), "--set", "settings.line_length=30", "--json", "--out", str(out)]
+    assert main(argv) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["scenario"] == "aln668" and [r["speed_kmh"] for r in s["rows"]] == [200.0, 250.0, 300.0]
+    assert s["critical_speed_kmh"] == 250.0 and len(s["critical_range_kmh"]) == 2 and s["wall_s"] >= 0
+    assert set(s["rows"][0]) >= {"speed_kmh", "delta_dyn", "z_sl_mm", "contact_force_max_kN", "contact_loss"}
+    assert out.read_text().splitlines()[0].startswith("speed_kmh,delta_dyn,z_sl_mm")
+    assert main(argv) == 0 and json.loads(capsys.readouterr().out)["n_cached"] == 3
+    assert main(["sweep", "aln668", "--step", "-5"]) == 2
+    assert "--step" in capsys.readouterr().err
+    assert main(["sweep", "aln668", "--set", "track.pad_stiffness=-1", "--no-cache"]) == 2
+
+
+def test_plot_sweep_html(tmp_path, fake):
+    from railviz.cli import main
+
+    out = tmp_path / "fig.html"
+    assert main(["plot", "sweep", "aln668", "--from", "100", "--to", "300", "--step", "10", "--workers", "1",
+                 "--cache-dir", str(tmp_path), "--out", str(out)]) == 0
+    html = out.read_text()
+    assert "bokeh" in html.lower() and "V_c = 147 km/h" in html
+    from railviz.commands.plot import PLOTS
+    assert "sweep" in PLOTS
+    assert main(["plot", "sweep", "aln668", "--out", str(tmp_path / "x.png")]) == 2
+
+
+def test_grid_local(fake, tmp_path):
+    g = railviz.grid("aln668", [130, 140, 150, 160], "track.pad_stiffness", [1e8, 2e8], workers=2,
+                     cache_dir=tmp_path)
+    assert [r.critical_speed_kmh for r in g.results] == [150.0, 150.0]
+    assert g.results[0].digest != g.results[1].digest
+    df = g.to_frame()
+    assert list(df.columns[:2]) == ["track.pad_stiffness", "speed_kmh"] and len(df) == 8
+    assert math.isclose(df["track.pad_stiffness"].iloc[-1], 2e8)
