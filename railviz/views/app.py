@@ -1,13 +1,202 @@
-"""Dashboard entry point (minimal page until the dashboard views land)."""
+"""The dashboard page: ``panel serve app.py`` (served) or ``Dashboard()`` in a notebook.
+
+The main area reads like a worked notebook: a short text cell per step of the argument, then its
+live plots.  Every session gets its own :class:`SessionModel`; runs go to a shared thread pool
+through a :class:`LatestRunner` (only the newest pending request is kept) and come back on the
+session's document.  Importing this module warms the Numba kernels and the paper's default run in
+a background thread, so the first page finds it in the cache.
+"""
+from __future__ import annotations
+
 import panel as pn
+import param
+
+from ..analysis.session import RESULTS, LatestRunner, SessionModel, error_message, paper_scenario
+from .about import AboutView
+from .controls import Controls
+from .critical import CriticalSpeedView
+from .export import csv_file, html_file
+from .passage import PassageView
+from .receptance import ReceptanceView
+from .runtime import POOL, in_server, notify, on_session
+from .schematic import SchematicView
+
+# URL query names of the shared settings
+URL_KEYS = {"vehicle": "vehicle", "speed_kmh": "V", "pad_stiffness": "kp", "ballast_stiffness": "kb",
+            "corrugation_amplitude": "a", "corrugation_wavelength": "lam", "smooth": "smooth", "dt": "dt",
+            "elements_per_bay": "epb"}
+
+INTRO = """
+# Why does a train/track system have a critical speed?
+
+A worked example after Ferrara, Leonardi & Jourdan, *A two-dimensional numerical model to analyze the
+critical velocity of high speed infrastructure*.  Change the vehicle, the speed or the track in the
+sidebar: every plot below is recomputed live (about a quarter of a second per run at 250 km/h).
+"""
+
+CELLS = {
+    "model": """## 1 · The model
+A half vehicle (car body and two bogies, each bouncing and pitching; four wheels) rolls to the right
+over one rail: a Timoshenko beam on pads, sleepers, ballast blocks and subgrade (Fig. 1 of the paper).
+Drawn to scale along the rail for the chosen vehicle.  **Wheel 3** and the **Annex A sleeper** (red)
+are where the paper reads its two outputs.  Hover over a part to name it.""",
+    "passage": """## 2 · One passage at constant speed
+The contact force of each wheel oscillates around the static load R_static: each time a wheel crosses
+a sleeper bay the support stiffness under it changes (the *sleeper-passing* excitation, f = V/l_s).
+The Annex A sleeper deflects as the two bogies pass over it; the x–t image shows the rail's deflection
+travelling with the wheels (dashed lines: wheel paths; purple: the Annex A sleeper).  δ_dyn and z_sl
+are the paper's two outputs of this run.""",
+    "receptance": """## 3 · What the coupled train/track system resonates at
+Hit the rail under wheel 3 with an impulse and listen: the FFT of the response is the receptance of the
+*coupled* system.  Without the vehicle the track resonates near its pinned-pinned frequency (hundreds of
+Hz); with the wheels' mass on it a single peak appears at 50–120 Hz.""",
+    "critical": """## 4 · Sweep the speed: the critical speed
+Run the passage at every speed of a range.  z_sl(V) and δ_dyn(V) peak at the critical speed V_c, where
+the sleeper-passing frequency V/l_s meets the coupled resonance of step 3: **V = 3.6 · l_s · f**
+(Figs. 10 and 11 of the paper).  The sweep runs on demand; its rows are cached and shared.""",
+    "about": """## 5 · About the mechanism, and the paper's numbers""",
+}
+
+
+def _warm():
+    """Compile/load the kernels and compute the paper's default run (fills the result cache)."""
+    try:
+        SessionModel.compute(SessionModel().inputs())
+    except Exception:  # noqa: BLE001 - warming is best effort; sessions report their own errors
+        pass
+
+
+WARMUP = POOL.submit(_warm)
+
+
+def compute_after_warmup(inputs: dict):
+    """SessionModel.compute, after the warm-up run (so the first session does not run it twice)."""
+    WARMUP.result()
+    return SessionModel.compute(inputs)
+
+
+class Dashboard(pn.viewable.Viewer):
+    """All views of one session over one :class:`SessionModel`."""
+
+    model = param.ClassSelector(class_=SessionModel)
+
+    def __init__(self, **params):
+        params.setdefault("model", SessionModel())
+        super().__init__(**params)
+        m = self.model
+        self.controls = Controls(model=m)
+        self.schematic = SchematicView(model=m)
+        self.passage = PassageView(model=m)
+        self.receptance = ReceptanceView(model=m)
+        self.critical = CriticalSpeedView(model=m)
+        self.about = AboutView(model=m)
+        self.critical.param.watch(lambda e: setattr(self.about, "sweep_result", e.new), "result")
+        if "summary" in self.receptance.param:
+            self.receptance.param.watch(lambda e: setattr(self.about, "receptance_summary", e.new), "summary")
+        self.alert = pn.pane.Alert("", alert_type="danger", visible=False, sizing_mode="stretch_width")
+        self.csv = pn.widgets.FileDownload(callback=self._csv, filename="railviz-run.csv", label="Download the run (CSV)",
+                                           color="light", sizing_mode="stretch_width")
+        self.html = pn.widgets.FileDownload(callback=self._html, filename="railviz-plots.html",
+                                            label="Download the plots (HTML)", color="light",
+                                            sizing_mode="stretch_width")
+        self._runner = LatestRunner(POOL, compute_after_warmup, on_session(self._finished))
+        self._server = in_server()
+        if pn.state.location is not None and self._server:
+            pn.state.location.sync(m, URL_KEYS, on_error=self._url_error)
+            pn.state.location.sync(self.critical, {"speed_range": "sweep", "step": "sweep_step"})
+        m.param.watch(self._changed, list(SessionModel.INPUTS))
+        self._first_run()
+
+    # -- running ------------------------------------------------------------------------------
+    def _first_run(self):
+        hit = None
+        try:
+            hit = RESULTS.get((self.model.scenario().digest(), float(self.model.speed_kmh)))
+        except Exception:  # noqa: BLE001 - invalid settings from a link: the run below reports it
+            pass
+        if hit is not None:
+            self.model.finish(hit)
+        else:
+            self.request()
+
+    def request(self):
+        """Recompute the passage for the current inputs (off the event loop when served)."""
+        self.model.running = True
+        self.passage.loading(True)
+        if self._server:
+            self._runner.request(self.model.inputs())
+        else:
+            self._finished(None, _safe(compute_after_warmup, self.model.inputs()))
+
+    def _changed(self, *_):
+        self.request()
+
+    def _finished(self, _inputs, outcome):
+        ok = self.model.finish(outcome)
+        self.passage.loading(self._runner.busy and _inputs != self.model.inputs())
+        self.alert.visible = not ok
+        if not ok:
+            self.alert.object = (f"**This setting could not be run:** {self.model.error}  \n"
+                                 f"The plots still show the last good run.")
+            notify(self.model.error)
+
+    def _url_error(self, values: dict):
+        for msg in self.model.apply_state(values):
+            notify(f"link: {msg}")
+
+    # -- export -------------------------------------------------------------------------------
+    def _csv(self):
+        if self.model.result is None:
+            notify("nothing to export yet", "warning")
+            return None
+        return csv_file(self.model.result)
+
+    def _html(self):
+        res = self.model.result
+        if res is None:
+            notify("nothing to export yet", "warning")
+            return None
+        sc = paper_scenario(self.model.vehicle)
+        return html_file(sc, res, self.critical.result, self.critical.prediction, self.model.state())
+
+    # -- layout -------------------------------------------------------------------------------
+    def sidebar(self):
+        return pn.Column(self.controls, pn.layout.Divider(), self.csv, self.html, sizing_mode="stretch_width")
+
+    def cells(self):
+        def cell(key, *objs):
+            return pn.Column(pn.pane.Markdown(CELLS[key], sizing_mode="stretch_width"), *objs,
+                             sizing_mode="stretch_width", css_classes=["rv-cell"], styles=CELL_STYLE)
+        return pn.Column(
+            pn.pane.Markdown(INTRO, sizing_mode="stretch_width"), self.alert,
+            cell("model", self.schematic), cell("passage", self.passage), cell("receptance", self.receptance),
+            cell("critical", self.critical), cell("about", self.about), sizing_mode="stretch_width")
+
+    def __panel__(self):
+        """Notebook display: the controls beside the cells."""
+        return pn.Row(pn.Column(self.sidebar(), width=320), self.cells(), sizing_mode="stretch_width")
+
+
+CELL_STYLE = {"border-left": "4px solid #d0d7de", "padding-left": "12px", "margin-bottom": "18px",
+              "background": "white"}
+
+
+def _safe(fn, *args):
+    try:
+        return fn(*args)
+    except Exception as exc:  # noqa: BLE001 - becomes the session's error message
+        return exc
 
 
 def build_app():
-    import railviz
+    """The served page (one per session): controls in the sidebar, the notebook cells in the main area."""
+    dash = Dashboard()
+    # Bootstrap: the page loads no web fonts (Fast templates fetch Google fonts: no network needed)
+    tmpl = pn.template.BootstrapTemplate(
+        title="railviz · the critical speed of a train/track system", sidebar=[dash.sidebar()],
+        main=[dash.cells()], sidebar_width=340, header_background="#1b4f72", main_max_width="1150px")
+    tmpl.dashboard = dash  # for tests and debugging
+    return tmpl
 
-    res = railviz.simulate("aln668", 250.0, corrugation_amplitude=0.0)
-    s = res.summary()
-    return pn.Column(
-        pn.pane.Markdown("# railviz\nScenario 1 (ALN668) at 250 km/h on a smooth rail:"),
-        pn.pane.JSON({k: s[k] for k in ("delta_dyn", "z_sl_mm", "R_static_kN", "n_dof", "n_steps")}),
-    )
+
+__all__ = ["Dashboard", "build_app", "error_message"]

@@ -1,0 +1,84 @@
+"""Long computations shared between dashboard sessions (no Panel here).
+
+A :class:`Job` runs ``fn(progress)`` once on a thread pool; every session that asks for the same
+key gets the same job, sees the same progress (done, total) and the same result.  Finished jobs
+stay in the registry (a small LRU) so a second session, or the same one later, gets the result
+at once.  Failed jobs are dropped so that asking again retries.
+"""
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from concurrent.futures import Executor, Future
+
+
+class Job:
+    """One shared computation: ``future``, ``done``/``total`` progress, ``result`` or ``error``."""
+
+    def __init__(self, key):
+        self.key = key
+        self.done, self.total = 0, 0
+        self.future: Future | None = None
+
+    def progress(self, done: int, total: int) -> None:
+        self.done, self.total = int(done), int(total)
+
+    @property
+    def finished(self) -> bool:
+        return self.future is not None and self.future.done()
+
+    @property
+    def result(self):
+        """The result if finished without error, else None."""
+        if self.finished and self.future.exception() is None:
+            return self.future.result()
+        return None
+
+    @property
+    def error(self) -> BaseException | None:
+        return self.future.exception() if self.finished else None
+
+    @property
+    def fraction(self) -> float:
+        return self.done / self.total if self.total else 0.0
+
+
+class JobRegistry:
+    """Key -> Job; :meth:`get_or_start` starts a job only if none exists for the key."""
+
+    def __init__(self, executor: Executor, size: int = 16):
+        self._ex, self._size = executor, size
+        self._jobs: OrderedDict = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, key) -> Job | None:
+        with self._lock:
+            return self._jobs.get(key)
+
+    def get_or_start(self, key, fn) -> Job:
+        """The job for ``key``; if there is none, start ``fn(progress)`` and register it."""
+        with self._lock:
+            job = self._jobs.get(key)
+            if job is not None:
+                self._jobs.move_to_end(key)
+                return job
+            job = Job(key)
+            self._jobs[key] = job
+            while len(self._jobs) > self._size:
+                old_key, old = next(iter(self._jobs.items()))
+                if not old.finished:
+                    break
+                self._jobs.pop(old_key)
+        job.future = self._ex.submit(fn, job.progress)
+        job.future.add_done_callback(lambda f, k=key: self._drop_failed(k, f))
+        return job
+
+    def _drop_failed(self, key, fut: Future) -> None:
+        if fut.exception() is not None:
+            with self._lock:
+                if key in self._jobs and self._jobs[key].future is fut:
+                    self._jobs.pop(key)
+
+    def clear(self) -> None:
+        with self._lock:
+            self._jobs.clear()

@@ -1,0 +1,77 @@
+"""Bokeh figure helpers shared by the views: a common style, decimation for long records, and
+data-source dictionaries that never contain NaN or inf.
+
+Long time records (66 000 steps at 40 km/h) are reduced to a min/max envelope of at most
+``MAX_POINTS`` points per line before they are sent to the browser, so peaks are kept.
+"""
+from __future__ import annotations
+
+import numpy as np
+from bokeh.models import ColumnDataSource, HoverTool
+from bokeh.plotting import figure
+
+MAX_POINTS = 3000
+WHEEL_COLORS = ("#7f8c8d", "#2980b9", "#c0392b", "#27ae60")    # wheel 3 (index 2) in red
+ACCENT = "#c0392b"
+
+
+def fig(title: str, x_label: str, y_label: str, height: int = 260, **kw):
+    """A figure in the dashboard's style (stretches to the page width)."""
+    p = figure(title=title, height=height, sizing_mode="stretch_width", x_axis_label=x_label,
+               y_axis_label=y_label, tools="pan,wheel_zoom,box_zoom,reset,save", toolbar_location="above",
+               **kw)
+    p.title.text_font_size = "13px"
+    p.toolbar.logo = None
+    p.background_fill_color = "#fbfbfb"
+    p.grid.grid_line_color = "#e6e6e6"
+    return p
+
+
+def finite(a) -> np.ndarray:
+    """A float copy with NaN/inf replaced by 0 (the model never passes them; this is the last guard)."""
+    a = np.asarray(a, float)
+    return a if np.all(np.isfinite(a)) else np.nan_to_num(a, nan=0.0, posinf=0.0, neginf=0.0)
+
+
+def envelope(x: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS):
+    """Min/max envelope of y(x) (1-D) with at most ``max_points`` points; short records unchanged."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    n = y.size
+    if n <= max_points:
+        return x, y
+    nb = max_points // 2
+    edges = np.linspace(0, n, nb + 1).astype(np.int64)
+    lo = np.minimum.reduceat(y, edges[:-1])
+    hi = np.maximum.reduceat(y, edges[:-1])
+    i_lo = np.array([a + np.argmin(y[a:b]) for a, b in zip(edges[:-1], edges[1:])])
+    i_hi = np.array([a + np.argmax(y[a:b]) for a, b in zip(edges[:-1], edges[1:])])
+    first = i_lo <= i_hi
+    xs = np.empty(2 * nb); ys = np.empty(2 * nb)
+    xs[0::2] = np.where(first, x[i_lo], x[i_hi]); ys[0::2] = np.where(first, lo, hi)
+    xs[1::2] = np.where(first, x[i_hi], x[i_lo]); ys[1::2] = np.where(first, hi, lo)
+    return xs, ys
+
+
+def line_data(x, y, max_points: int = MAX_POINTS) -> dict:
+    xs, ys = envelope(finite(x), finite(y), max_points)
+    return {"x": xs, "y": ys}
+
+
+def empty_source(*cols) -> ColumnDataSource:
+    return ColumnDataSource({c: [] for c in cols})
+
+
+def hover(p, tooltips, renderers=None):
+    p.add_tools(HoverTool(tooltips=tooltips, renderers=renderers or "auto"))
+
+
+def resample_field(x: np.ndarray, t: np.ndarray, w: np.ndarray, nx: int = 400, nt: int = 400):
+    """The rail displacement w(t, x) on a uniform grid (nt x nx) for an image [same units as w]."""
+    x, t, w = finite(x), finite(t), finite(w)
+    step = max(1, int(np.ceil(w.shape[0] / nt)))
+    w, t = w[::step], t[::step]
+    xu = np.linspace(x[0], x[-1], nx)
+    img = np.empty((w.shape[0], nx))
+    for k in range(w.shape[0]):
+        img[k] = np.interp(xu, x, w[k])
+    return xu, t, img

@@ -1,0 +1,229 @@
+"""The dashboard's session model and views, without a server (model-level tests)."""
+from __future__ import annotations
+
+import dataclasses
+import io
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import railviz
+from railviz.analysis.jobs import JobRegistry
+from railviz.analysis.session import (RESULTS, LatestRunner, SessionModel, check_finite, paper_scenario,
+                                      vehicle_choices)
+from railviz.errors import SimulationError
+
+FAST = 450.0   # km/h: the fewest time steps
+
+
+@pytest.fixture
+def model():
+    m = SessionModel(speed_kmh=FAST, smooth=True)
+    assert m.run(), m.error
+    return m
+
+
+def test_inputs_reach_the_simulation_in_si_units(model):
+    """The model's MN/m and mm become N/m and m: same numbers as calling simulate directly."""
+    model.pad_stiffness = 120.0
+    model.corrugation_wavelength = 40.0
+    model.smooth = False
+    model.corrugation_amplitude = 0.05
+    assert model.run(), model.error
+    ref = railviz.simulate("aln668", FAST, pad_stiffness=1.2e8, corrugation_wavelength=0.04,
+                           corrugation_amplitude=5e-5)
+    assert model.result.z_sl == pytest.approx(ref.z_sl, rel=1e-12)
+    assert model.result.delta_dyn == pytest.approx(ref.delta_dyn, rel=1e-12)
+
+
+def test_changing_a_parameter_changes_the_result(model):
+    before = model.result
+    model.ballast_stiffness = 80.0          # a much softer ballast deflects the sleeper more
+    assert model.run()
+    assert model.result is not before
+    assert model.result.z_sl > 1.2 * before.z_sl
+
+
+def test_vehicle_choice_composes_the_vehicle_file_with_the_table1_track():
+    m = SessionModel(vehicle="manchester1", speed_kmh=FAST, smooth=True)
+    assert m.run(), m.error
+    # R_static = whole vehicle weight / 8 wheels from the Iwnicki masses (independent arithmetic)
+    assert m.result.R_static == pytest.approx((32000 + 2 * 2615 + 4 * 1813) * 9.81 / 8, rel=1e-9)
+    sc = m.scenario()
+    assert sc.track == railviz.load_scenario("aln668").track
+    assert set(vehicle_choices().values()) == set(railviz.available_vehicles())
+
+
+def test_invalid_value_keeps_the_last_good_result_and_reports(model):
+    good = model.result
+    model.dt = 5e-3                          # above the allowed 1e-3 s
+    assert not model.run()
+    assert "settings.dt" in model.error and "0.005" in model.error
+    assert model.result is good
+    model.dt = 6e-5
+    model.speed_kmh = 1000.0
+    assert not model.run() and "speed" in model.error and model.result is good
+    model.speed_kmh = FAST
+    assert model.run() and model.error == ""
+
+
+def test_browser_cannot_name_a_file_or_code():
+    m = SessionModel()
+    with pytest.raises(ValueError):
+        m.vehicle = "../../etc/passwd"
+    msgs = m.apply_state({"vehicle": "/tmp/x.toml", "speed_kmh": 300.0, "__import__": "os"})
+    assert m.vehicle == "aln668" and m.speed_kmh == 300.0
+    assert len(msgs) == 2
+    with pytest.raises(Exception):
+        paper_scenario("../aln668")
+
+
+def test_state_round_trip_and_reset():
+    m = SessionModel()
+    assert m.state() == {}
+    m.speed_kmh, m.pad_stiffness, m.smooth = 145.0, 300.0, True
+    other = SessionModel()
+    assert other.apply_state(m.state()) == []
+    assert other.inputs() == m.inputs()
+    other.reset()
+    assert other.inputs() == SessionModel().inputs()
+
+
+def test_non_finite_results_never_pass(model):
+    bad = dataclasses.replace(model.result, field_w=model.result.field_w.copy())
+    bad.field_w[3, 5] = np.nan
+    with pytest.raises(SimulationError):
+        check_finite(bad)
+    assert not model.finish(SimulationError("x"))  # the failure path keeps the good result
+    assert model.result is not None
+
+
+def test_latest_runner_drops_superseded_requests():
+    gate = threading.Event()
+    computed, seen = [], []
+
+    def fn(x):
+        if x == 0:
+            gate.wait(5)
+        computed.append(x)
+        return x
+
+    done = threading.Event()
+
+    def cb(arg, out):
+        seen.append(out)
+        if arg == 4:
+            done.set()
+
+    with ThreadPoolExecutor(2) as ex:
+        r = LatestRunner(ex, fn, cb)
+        for k in range(5):
+            r.request(k)
+        gate.set()
+        assert done.wait(5)
+    assert computed == [0, 4] and seen == [0, 4]
+
+
+def test_job_registry_shares_and_retries():
+    with ThreadPoolExecutor(1) as ex:
+        reg = JobRegistry(ex)
+        calls = []
+
+        def work(progress):
+            calls.append(1)
+            progress(1, 2); progress(2, 2)
+            return "ok"
+
+        a = reg.get_or_start("k", work)
+        b = reg.get_or_start("k", work)
+        assert a is b
+        assert a.future.result() == "ok" and a.fraction == 1.0 and len(calls) == 1
+
+        def fail(progress):
+            raise SimulationError("boom")
+
+        j = reg.get_or_start("bad", fail)
+        with pytest.raises(SimulationError):
+            j.future.result()
+        assert reg.get("bad") is None          # dropped: asking again retries
+
+
+def test_result_cache_is_shared_between_sessions():
+    RESULTS.clear()
+    a, b = SessionModel(speed_kmh=FAST, smooth=True), SessionModel(speed_kmh=FAST, smooth=True)
+    a.run(); b.run()
+    assert a.result is b.result
+    b.pad_stiffness = 150.0
+    b.run()
+    assert a.result is not b.result
+
+
+# -- views (Panel objects built without a server) ----------------------------------------------------
+
+def test_envelope_keeps_extremes():
+    from railviz.views.plots import envelope
+
+    rng = np.random.default_rng(1)
+    x = np.arange(50_000.0)
+    y = rng.normal(size=x.size)
+    xs, ys = envelope(x, y, 2000)
+    assert len(ys) <= 2000
+    assert ys.max() == y.max() and ys.min() == y.min()
+    assert np.all(np.diff(xs) >= 0)
+
+
+def test_schematic_geometry_matches_the_simulation():
+    from railviz.views.schematic import geometry
+
+    for name in railviz.available_vehicles():
+        sc = paper_scenario(name)
+        g = geometry(sc)
+        v = sc.vehicle
+        assert g["wheels"][1] - g["wheels"][0] == pytest.approx(2 * v["wheelbase_semi"])
+        assert g["bogies"][1] - g["bogies"][0] == pytest.approx(2 * v["bogie_semi_spacing"])
+        res = railviz.simulate(sc, FAST, corrugation_amplitude=0.0)
+        assert g["annex"] == int(res.sleeper_index[0])
+        assert np.allclose(g["wheels"], res.wheel_x0)
+
+
+def test_dashboard_builds_and_follows_the_model():
+    pytest.importorskip("panel")
+    from railviz.views.app import Dashboard, build_app
+
+    d = Dashboard(model=SessionModel(speed_kmh=FAST, smooth=True))
+    d.__panel__().get_root()
+    res = d.model.result
+    assert res is not None
+    assert d.passage.delta.value == pytest.approx(res.delta_dyn)
+    assert d.passage.zsl.value == pytest.approx(res.z_sl * 1e3)
+    src = d.passage.parts["force_src"][2].data
+    assert max(src["y"]) == pytest.approx(res.contact_force[:, 2].max() / 1e3)
+    d.model.pad_stiffness = 100.0            # no server: runs synchronously
+    assert d.model.result is not res and d.passage.delta.value == pytest.approx(d.model.result.delta_dyn)
+    good = d.model.result
+    d.model.dt = 2e-3                         # invalid: alert, last good plots kept
+    assert d.alert.visible and "settings.dt" in d.alert.object and d.model.result is good
+    df = pd.read_csv(d._csv())
+    assert len(df) == good.n_steps + 1 and "F3_kN" in df
+    assert b"Bokeh" in d._html().getvalue()
+    assert build_app() is not None
+
+
+def test_critical_view_draws_a_sweep_result():
+    from railviz.analysis.sweep import SweepResult
+    from railviz.views.critical import CriticalSpeedView
+
+    v = np.arange(100.0, 301.0, 10.0)
+    z = 0.1 + np.exp(-((v - 220.0) / 20.0) ** 2)            # a synthetic peak at 220 km/h
+    rows = [{"speed_kmh": s, "z_sl_mm": y, "delta_dyn": 1 + y} for s, y in zip(v, z)]
+    res = SweepResult("aln668", "x", True, rows)
+    view = CriticalSpeedView(model=SessionModel())
+    view.__panel__()
+    view.show(res, {"speed_kmh": 245.0, "frf_v": [100.0, 245.0, 300.0], "frf_y": [0.1, 1.0, 0.2]})
+    assert view.z["vc"].location == pytest.approx(220.0) and view.z["vc"].visible
+    assert view.z["pred"].location == 245.0
+    assert "220" in view.status.object
+    assert list(view.d["src"].data["y"]) == pytest.approx(list(1 + z))
