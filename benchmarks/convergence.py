@@ -8,7 +8,14 @@ Scenarios of the rail surface:
              48 steps per wavelength at dt = 6e-5 s);
   paper      the paper's 0.025 mm / 5 mm (aliased at dt = 6e-5 s: shown for the record only).
 Each cell: delta_dyn, z_sl [mm], and their change in % against the finest run
-(elements_per_bay 8, dt 1.5e-5 s).  Prints a text table (or --json).
+(most elements per bay, smallest dt).  Prints a text table (or --json).
+
+Reading the table: z_sl converges fast; delta_dyn converges only to first order in the element
+size, because the shape functions miss the rail's local shear deflection under the wheel inside
+an element (P a b / (L kappa G A), ~9 um at mid-element for 4 elements per bay).  The contact
+therefore sees a spurious irregularity passing at V * elements_per_bay / l_s.  On a smooth rail
+at 250 km/h elements_per_bay 8, 16, 32 give delta_dyn 1.191, 1.163, 1.153 (dt 6e-5 s), so the
+4 -> 8 change (< 1 %) understates the distance to the limit (~1.14-1.15).
 """
 from __future__ import annotations
 
@@ -71,9 +78,15 @@ def main(argv=None) -> int:
     ap.add_argument("--speed", type=float, default=250.0, help="km/h")
     ap.add_argument("--surface", action="append", choices=sorted(SURFACES), help="repeatable; default smooth, resolved")
     ap.add_argument("--quick", action="store_true", help="elements_per_bay 2, 4, 8 and dt 6e-5, 3e-5 only")
+    ap.add_argument("--epb", type=int, action="append", help="elements per bay to run (repeatable; default 1 2 4 8)")
+    ap.add_argument("--dt", type=float, action="append", help="time steps to run [s] (repeatable)")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
     kw = dict(epb=(2, 4, 8), dts=(6e-5, 3e-5)) if a.quick else {}
+    if a.epb:
+        kw["epb"] = tuple(a.epb)
+    if a.dt:
+        kw["dts"] = tuple(a.dt)
     rows = study(a.scenario, a.speed, tuple(a.surface or ("smooth", "resolved")), **kw)
     if a.json:
         json.dump(rows, sys.stdout, indent=1)

@@ -6,6 +6,10 @@ with the paper's 5 mm corrugation dt = 6e-5 s cannot resolve the excitation (1.2
 wavelength, above the step's Nyquist limit), so there the outputs depend on dt and a warning is
 emitted -- checked below so that the limitation stays documented.  The full table (elements per
 bay 1..8, dt 6e-5..1.5e-5) is printed by ``python benchmarks/convergence.py``.
+
+Caveat (see that script's docstring): delta_dyn converges only to first order in the element
+size, so passing the 4 -> 8 criterion does not mean that 4 elements per bay are within 1 % of the
+mesh limit (they are ~4 % above it on a smooth rail at 250 km/h).
 """
 import warnings
 
