@@ -78,3 +78,19 @@ def test_refinement_window():
     assert refinement_speeds(coarse, 150.0, step=2.0) == [147.0, 149.0]
     # the window is bounded by the neighbouring speeds actually present
     assert refinement_speeds(coarse + [141.0], 140.0) == [136.0, 137.0, 138.0, 139.0]
+
+
+def test_prominence_matches_scipy():
+    """Independent reference: scipy.signal.find_peaks' peaks and prominences (ties included)."""
+    from scipy.signal import find_peaks
+
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        n = int(rng.integers(3, 60))
+        y = np.round(rng.normal(size=n), 1)
+        idx, props = find_peaks(y, prominence=0.0)
+        ref = {int(i): float(p) for i, p in zip(idx, props["prominences"]) if p > 0}
+        mine = {p.index: p.prominence for p in find_peaks_ranked(np.arange(n, dtype=float), y)}
+        assert mine.keys() == ref.keys()
+        for k in ref:
+            assert mine[k] == pytest.approx(ref[k], abs=1e-12)

@@ -16,7 +16,8 @@ Definitions (used by :func:`railviz.sweep` for z_sl(V) and for delta_dyn(V)):
   "V_c +/- 25" (scenario 2, 120-170 km/h) is read as this foot-to-foot width of the steep part.
 
 Speeds may be unevenly spaced (a coarse sweep merged with a 1 km/h refinement); they must be
-sorted.  Everything here is NumPy/SciPy on small arrays.
+sorted.  Everything here is plain NumPy on small arrays (no SciPy import: a cached sweep
+returns at once).
 """
 from __future__ import annotations
 
@@ -68,11 +69,35 @@ def _flank_range(speeds, y, i, feet, fall):
             _crossing(speeds, y, i, y[i] - fall * (y[i] - feet[1]), +1))
 
 
-def find_peaks_ranked(speeds, y) -> list[Peak]:
-    """Every interior local maximum of y(speeds) as a :class:`Peak`, most prominent first
-    (plateaus count once, at their middle sample)."""
-    from scipy.signal import find_peaks
+def _local_maxima(y) -> list[int]:
+    """Indices of interior local maxima; a flat top counts once, at its middle sample."""
+    out, i, n = [], 1, len(y)
+    while i < n - 1:
+        if y[i - 1] < y[i]:
+            j = i
+            while j + 1 < n and y[j + 1] == y[i]:
+                j += 1
+            if j + 1 < n and y[j + 1] < y[i]:
+                out.append((i + j) // 2)
+            i = j + 1
+        else:
+            i += 1
+    return out
 
+
+def _base(y, i, direction) -> int:
+    """Index of the lowest sample between peak i and the first strictly higher sample in
+    ``direction`` (or the end of the curve): the peak's foot on that side."""
+    best, j = i, i + direction
+    while 0 <= j < len(y) and y[j] <= y[i]:
+        if y[j] < y[best]:
+            best = j
+        j += direction
+    return best
+
+
+def find_peaks_ranked(speeds, y) -> list[Peak]:
+    """Every interior local maximum of y(speeds) as a :class:`Peak`, most prominent first."""
     speeds = np.asarray(speeds, float)
     y = np.asarray(y, float)
     if speeds.shape != y.shape or speeds.ndim != 1:
@@ -81,17 +106,15 @@ def find_peaks_ranked(speeds, y) -> list[Peak]:
         raise ValueError("speeds must be strictly increasing")
     if not np.all(np.isfinite(y)):
         raise ValueError("y must be finite")
-    idx, props = find_peaks(y, prominence=0.0)
     out = []
-    for k in np.argsort(-props["prominences"], kind="stable"):
-        i, prom = int(idx[k]), float(props["prominences"][k])
-        if prom <= 0.0:
-            continue
-        feet = (float(y[props["left_bases"][k]]), float(y[props["right_bases"][k]]))
-        out.append(Peak(speed=float(speeds[i]), value=float(y[i]), prominence=prom, feet=feet,
-                        range=_flank_range(speeds, y, i, feet, RANGE_FALL),
-                        half_range=_flank_range(speeds, y, i, feet, 0.5), index=i))
-    return out
+    for i in _local_maxima(y):
+        feet = (float(y[_base(y, i, -1)]), float(y[_base(y, i, +1)]))
+        prom = float(y[i] - max(feet))
+        if prom > 0.0:
+            out.append(Peak(speed=float(speeds[i]), value=float(y[i]), prominence=prom, feet=feet,
+                            range=_flank_range(speeds, y, i, feet, RANGE_FALL),
+                            half_range=_flank_range(speeds, y, i, feet, 0.5), index=i))
+    return sorted(out, key=lambda p: -p.prominence)
 
 
 def dominant_peak(speeds, y) -> Peak | None:

@@ -87,6 +87,8 @@ class SweepResult:
     pool: str = ""
     warnings: list = field(default_factory=list)
     overrides: dict = field(default_factory=dict)
+    aliased_speeds_kmh: list = field(default_factory=list)  # swept speeds where the corrugation aliases
+                                                             # below ALIAS_BAND_HZ (time-step artefacts)
 
     @property
     def all_rows(self) -> list:
@@ -155,6 +157,7 @@ class SweepResult:
             "n_computed": self.n_computed,
             "workers": self.workers,
             "pool": self.pool,
+            "aliased_speeds_kmh": list(self.aliased_speeds_kmh),
             "warnings": list(self.warnings),
         }
 
@@ -184,7 +187,7 @@ def _corrugation_note(sc: Scenario, speeds) -> list:
     s = sc.settings
     hits = [v for v in speeds if corrugation_warning(s, v / 3.6)]
     if not hits:
-        return []
+        return [], []
     notes = [f"corrugation under-resolved at {len(hits)} of {len(speeds)} speeds (from {min(hits):g} km/h): "
              + corrugation_warning(s, min(hits) / 3.6)]
     band = [v for v in hits if corrugation_alias_hz(s, v) < ALIAS_BAND_HZ]
@@ -192,7 +195,7 @@ def _corrugation_note(sc: Scenario, speeds) -> list:
         notes.append(f"at {', '.join(f'{v:g}' for v in band)} km/h the corrugation sampled every dt = {s['dt']:g} s "
                      f"appears below {ALIAS_BAND_HZ:g} Hz, in the band of the coupled vehicle/track modes: peaks "
                      f"there are artefacts of the time step (compare --smooth)")
-    return notes
+    return notes, band
 
 
 def _run_many(scs, speeds, refine, opts, batch, t0) -> list[SweepResult]:
@@ -201,23 +204,27 @@ def _run_many(scs, speeds, refine, opts, batch, t0) -> list[SweepResult]:
     rows = run_rows(tasks, batch=batch, **opts)
     coarse = [rows[k * len(speeds):(k + 1) * len(speeds)] for k in range(len(scs))]
     step = _refine_step(refine)
+    extra_speeds = [[] for _ in scs]
     extra = [[] for _ in scs]
     if step is not None and len(speeds) >= 3:
-        for k, sc in enumerate(scs):
+        for k in range(len(scs)):
             want = set()
             for p in _peaks(coarse[k]):
                 if p is not None:
                     want.update(refinement_speeds(speeds, p.speed, step))
-            extra[k] = sorted(want)
-        tasks2 = [(sc, v) for k, sc in enumerate(scs) for v in extra[k]]
+            extra_speeds[k] = sorted(want)
+        tasks2 = [(sc, v) for k, sc in enumerate(scs) for v in extra_speeds[k]]
         if tasks2:
-            rows2 = run_rows(tasks2, batch=batch, done_before=len(tasks), total=len(tasks) + len(tasks2), **opts)
-            it = iter(rows2)
-            extra = [[next(it) for _ in e] for e in extra]
+            rows2 = iter(run_rows(tasks2, batch=batch, done_before=len(tasks), total=len(tasks) + len(tasks2), **opts))
+            extra = [[next(rows2) for _ in e] for e in extra_speeds]
     wall = time.perf_counter() - t0
-    return [SweepResult(sc.name, sc.digest(), sc.settings["corrugation_amplitude"] == 0.0, coarse[k], extra[k],
-                        wall, batch.n_cached, batch.n_computed, batch.workers, batch.pool,
-                        _corrugation_note(sc, speeds)) for k, sc in enumerate(scs)]
+    out = []
+    for k, sc in enumerate(scs):
+        notes, band = _corrugation_note(sc, sorted(speeds + extra_speeds[k]))
+        out.append(SweepResult(sc.name, sc.digest(), sc.settings["corrugation_amplitude"] == 0.0, coarse[k], extra[k],
+                               wall, batch.n_cached, batch.n_computed, batch.workers, batch.pool, notes,
+                               aliased_speeds_kmh=band))
+    return out
 
 
 def sweep(scenario, speeds=None, *, workers=None, cache=True, cache_dir=None, progress=None, scheduler=None,
