@@ -103,7 +103,8 @@ class Dashboard(pn.viewable.Viewer):
         self._server = in_server()
         if pn.state.location is not None and self._server:
             pn.state.location.sync(m, URL_KEYS, on_error=self._url_error)
-            pn.state.location.sync(self.critical, {"speed_range": "sweep", "step": "sweep_step"})
+            pn.state.location.sync(self.critical, {"speed_range": "sweep", "step": "sweep_step",
+                                                     "refine": "refine"})
         m.param.watch(self._changed, list(SessionModel.INPUTS))
         self._first_run()
 

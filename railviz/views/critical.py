@@ -23,10 +23,11 @@ SWEEPS = JobRegistry(JOB_POOL, size=16)
 POLL_MS = 300
 
 
-def sweep_job(scenario, speeds):
-    """The shared sweep job of ``scenario`` (a validated Scenario) over ``speeds`` [km/h]."""
-    key = (scenario.digest(), tuple(speeds))
-    return SWEEPS.get_or_start(key, lambda progress: sweep(scenario, speeds, progress=progress, refine=True))
+def sweep_job(scenario, speeds, refine):
+    """The shared sweep job of ``scenario`` (a validated Scenario) over ``speeds`` [km/h]; refine:
+    False or the step [km/h] of the extra runs around the peaks."""
+    key = (scenario.digest(), tuple(speeds), refine)
+    return SWEEPS.get_or_start(key, lambda progress: sweep(scenario, speeds, progress=progress, refine=refine))
 
 
 def curve_figure(title, y_label, color):
@@ -95,6 +96,7 @@ class CriticalSpeedView(pn.viewable.Viewer):
     model = param.ClassSelector(class_=SessionModel)
     speed_range = param.Range(default=(40, 450), bounds=(int(SPEED_RANGE[0]), int(SPEED_RANGE[1])))
     step = param.Selector(default=10, objects=[5, 10, 25, 50])
+    refine = param.Boolean(True, doc="Extra runs around the peaks every step/5 km/h (at least 1)")
     result = param.Parameter(None, doc="The SweepResult shown (None before the first sweep)")
     prediction = param.Dict(None, allow_None=True, doc="The receptance prediction shown, if any")
 
@@ -104,6 +106,8 @@ class CriticalSpeedView(pn.viewable.Viewer):
         self.range_w = pn.widgets.IntRangeSlider.from_param(self.param.speed_range, label="Sweep speeds [km/h]",
                                                             step=5, sizing_mode="stretch_width")
         self.step_w = pn.widgets.Select.from_param(self.param.step, label="Step [km/h]", width=110)
+        self.refine_w = pn.widgets.Checkbox.from_param(self.param.refine, label="refine around the peaks",
+                                                       margin=(32, 10, 0, 10))
         self.button = pn.widgets.Button(label="Run the sweep", color="primary", width=160)
         self.button.on_click(self._start)
         self.progress = pn.indicators.Progress(value=0, max=100, sizing_mode="stretch_width", visible=False,
@@ -131,7 +135,7 @@ class CriticalSpeedView(pn.viewable.Viewer):
         except Exception as exc:  # noqa: BLE001 - invalid settings: say so, keep the page
             notify(error_message(exc))
             return
-        self._job = sweep_job(sc, speeds)
+        self._job = sweep_job(sc, speeds, max(1.0, self.step / 5) if self.refine else False)
         self._scenario = sc
         self.progress.visible = True
         self.button.disabled = True
@@ -170,7 +174,8 @@ class CriticalSpeedView(pn.viewable.Viewer):
 
     def __panel__(self):
         return pn.Column(
-            pn.Row(self.range_w, self.step_w, self.button, sizing_mode="stretch_width"),
+            pn.Row(self.range_w, self.step_w, self.refine_w, pn.Column(self.button, margin=(18, 0, 0, 0)),
+                   sizing_mode="stretch_width"),
             self.progress, self.status,
             pn.pane.Markdown("Red: the detected critical speed and its range; green dashed: the receptance "
                              "prediction V = 3.6·l_s·f with the coupled FRF drawn against V; dotted: the "

@@ -7,7 +7,7 @@ import param
 from bokeh.models import ColorBar, LinearColorMapper, Span
 from bokeh.palettes import RdBu11
 
-from ..analysis.session import SessionModel
+from ..analysis.session import SessionModel, vehicle_label
 from .plots import ACCENT, WHEEL_COLORS, empty_source, fig, finite, hover, line_data, resample_field
 
 AXES = {"time": "time [s]", "position": "wheel position x [m]"}
@@ -17,9 +17,10 @@ def passage_figures(res=None):
     """The Passage figures and their sources (fresh Bokeh models; used for the page and for export)."""
     force = fig("Wheel/rail contact force of the four wheels (wheel 3 in red)", AXES["time"], "force [kN]")
     force_src = [empty_source("x", "y") for _ in range(4)]
-    for i, src in enumerate(force_src):
-        force.line("x", "y", source=src, color=WHEEL_COLORS[i], line_width=2.2 if i == 2 else 1.2,
-                   alpha=1.0 if i == 2 else 0.8, legend_label=f"wheel {i + 1}")
+    for i in (0, 1, 3, 2):                      # wheel 3 (the Annex A wheel) on top
+        force.line("x", "y", source=force_src[i], color=WHEEL_COLORS[i], line_width=2.0 if i == 2 else 1.0,
+                   alpha=1.0 if i == 2 else 0.55, legend_label=f"wheel {i + 1}")
+    force.legend.items = sorted(force.legend.items, key=lambda it: it.label.value)
     force.legend.location = "top_right"; force.legend.orientation = "horizontal"
     force.legend.click_policy = "hide"; force.legend.label_text_font_size = "11px"
     r_static = Span(location=0, dimension="width", line_color="black", line_dash="dashed", line_width=1.5)
@@ -97,9 +98,9 @@ class PassageView(pn.viewable.Viewer):
         super().__init__(**params)
         self.figs, self.parts = passage_figures()
         self.delta = pn.indicators.Number(label="δ_dyn (wheel 3, Annex A)", value=0.0, format="{value:.3f}",
-                                          font_size="28pt", title_size="11pt")
+                                          font_size="28pt", title_size="11pt", css_classes=["rv-delta"])
         self.zsl = pn.indicators.Number(label="z_sl (Annex A sleeper)", value=0.0, format="{value:.3f} mm",
-                                        font_size="28pt", title_size="11pt")
+                                        font_size="28pt", title_size="11pt", css_classes=["rv-zsl"])
         self.fmax = pn.indicators.Number(label="max contact force", value=0.0, format="{value:.1f} kN",
                                          font_size="28pt", title_size="11pt")
         self.info = pn.pane.Markdown("", styles={"color": "#555"}, margin=(0, 10))
@@ -120,7 +121,7 @@ class PassageView(pn.viewable.Viewer):
         self.delta.value = float(res.delta_dyn)
         self.zsl.value = float(res.z_sl) * 1e3
         self.fmax.value = float(np.max(res.contact_force)) / 1e3
-        notes = [f"{res.scenario} at {res.speed_kmh:g} km/h: {res.n_steps} steps of {res.dt:g} s, "
+        notes = [f"{vehicle_label(res.scenario)} at {res.speed_kmh:g} km/h: {res.n_steps} steps of {res.dt:g} s, "
                  f"{res.n_dof} DOF, computed in {res.wall_s:.2f} s."]
         if res.contact_loss:
             notes.append("**The wheels lost contact** at some instant (force 0).")

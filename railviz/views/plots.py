@@ -53,8 +53,9 @@ def envelope(x: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS):
 
 
 def line_data(x, y, max_points: int = MAX_POINTS) -> dict:
+    """Source columns x, y (float32: half the bytes to the browser) of an enveloped line."""
     xs, ys = envelope(finite(x), finite(y), max_points)
-    return {"x": xs, "y": ys}
+    return {"x": xs.astype(np.float32), "y": ys.astype(np.float32)}
 
 
 def empty_source(*cols) -> ColumnDataSource:
@@ -65,7 +66,7 @@ def hover(p, tooltips, renderers=None):
     p.add_tools(HoverTool(tooltips=tooltips, renderers=renderers or "auto"))
 
 
-def resample_field(x: np.ndarray, t: np.ndarray, w: np.ndarray, nx: int = 400, nt: int = 400):
+def resample_field(x: np.ndarray, t: np.ndarray, w: np.ndarray, nx: int = 400, nt: int = 300):
     """The rail displacement w(t, x) on a uniform grid (nt x nx) for an image [same units as w]."""
     x, t, w = finite(x), finite(t), finite(w)
     step = max(1, int(np.ceil(w.shape[0] / nt)))
@@ -74,4 +75,4 @@ def resample_field(x: np.ndarray, t: np.ndarray, w: np.ndarray, nx: int = 400, n
     img = np.empty((w.shape[0], nx))
     for k in range(w.shape[0]):
         img[k] = np.interp(xu, x, w[k])
-    return xu, t, img
+    return xu, t, img.astype(np.float32)

@@ -1,0 +1,155 @@
+"""Load check of the dashboard (not a test): concurrent browser sessions moving the speed slider.
+
+Starts ``panel serve app.py`` on a free localhost port, opens one page (cold start: time until the
+first run is on the page), measures the slider -> Passage latency in that single session, then
+opens ``--sessions`` pages (separate browser contexts = separate sessions) and moves every page's
+speed slider ``--rounds`` times at once.  Prints the latencies (from the mouse release to the new
+delta_dyn on the page; every Passage plot is updated in the same server callback), checks every
+page shows the delta_dyn of the speed its own slider shows (independent sessions), and prints the
+server's memory.
+
+    python benchmarks/load_check.py [--sessions 10] [--rounds 3]
+
+Needs playwright and /usr/bin/chromium.  Timings on a shared machine are noisy.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
+from test_browser import ARGS, CHROMIUM, _drag, _free_port, _text, _value  # noqa: E402
+
+
+def _rss_mb(pid: int) -> tuple[float, float]:
+    """(VmRSS, VmHWM) of the server process and its children [MB]."""
+    out = {"VmRSS": 0.0, "VmHWM": 0.0}
+    with open(f"/proc/{pid}/status") as fh:
+        for line in fh:
+            k = line.split(":")[0]
+            if k in out:
+                out[k] += float(line.split()[1]) / 1024
+    return out["VmRSS"], out["VmHWM"]
+
+
+def _speed(pg) -> float:
+    txt = pg.get_by_text("Speed V [km/h]").first.inner_text()
+    return float(re.findall(r"[\d.]+", txt.split(":")[-1])[0])
+
+
+def _wait_new(pg, old, timeout=120.0):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        txt = _text(pg, "rv-delta")
+        if txt and txt != old and any(c.isdigit() for c in txt) and _value(txt) > 0:
+            return txt, time.time() - t0
+        time.sleep(0.02)
+    raise TimeoutError(f"no update within {timeout} s (still {old!r})")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--sessions", type=int, default=10)
+    ap.add_argument("--rounds", type=int, default=3)
+    args = ap.parse_args(argv)
+    from playwright.sync_api import sync_playwright
+
+    from railviz.analysis.session import SessionModel
+
+    port = _free_port()
+    env = dict(os.environ, RAILVIZ_CACHE=tempfile.mkdtemp(prefix="railviz-load-"))
+    t_start = time.time()
+    proc = subprocess.Popen([sys.executable, "-m", "panel", "serve", "app.py", "--port", str(port), "--address",
+                             "127.0.0.1"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    url = f"http://127.0.0.1:{port}/app"
+    while True:
+        try:
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2)
+            break
+        except OSError:
+            time.sleep(0.1)
+    t_up = time.time()
+    print(f"server up (HTTP answers) after {t_up - t_start:.2f} s")
+    expected = {}
+
+    def expect(v):
+        if v not in expected:
+            expected[v] = SessionModel.compute(dict(SessionModel().inputs(), speed_kmh=v)).delta_dyn
+        return expected[v]
+
+    try:
+        with sync_playwright() as p:
+            b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+            # cold start: the first page
+            pg = b.new_context(viewport={"width": 1400, "height": 1000}).new_page()
+            pg.goto(url)
+            first, t_first = _wait_new(pg, "")
+            print(f"first page with data: {time.time() - t_up:.2f} s after the server was up")
+            lat = []
+            for dx in (40, -25, 30, -50, 20, 35):
+                old = _text(pg, "rv-delta")
+                _drag(pg, pg.locator(".noUi-handle").first, dx)
+                t0 = time.time()
+                try:
+                    _, dt = _wait_new(pg, old, 30)
+                    lat.append(time.time() - t0)
+                except TimeoutError:
+                    pass  # the drag landed on the same speed: no new run
+            print(f"single session, slider -> Passage updated: median {statistics.median(lat):.3f} s, "
+                  f"max {max(lat):.3f} s over {len(lat)} moves")
+            rss, hwm = _rss_mb(proc.pid)
+            print(f"server memory with 1 session: RSS {rss:.0f} MB (peak {hwm:.0f} MB)")
+
+            pages = []
+            t0 = time.time()
+            for _ in range(args.sessions):
+                q = b.new_context(viewport={"width": 1400, "height": 1000}).new_page()
+                q.goto(url)
+                pages.append(q)
+            firsts = [_wait_new(q, "")[1] for q in pages]
+            print(f"{args.sessions} sessions opened: all with data after {time.time() - t0:.2f} s "
+                  f"(slowest page {max(firsts):.2f} s after its own wait began)")
+            all_lat = []
+            for r in range(args.rounds):
+                olds = [_text(q, "rv-delta") for q in pages]
+                starts = []
+                for k, q in enumerate(pages):
+                    _drag(q, q.locator(".noUi-handle").first, (-1) ** (k + r) * (10 + 7 * k))
+                    starts.append(time.time())
+                for k, q in enumerate(pages):
+                    try:
+                        _wait_new(q, olds[k], 120)
+                        all_lat.append(time.time() - starts[k])
+                    except TimeoutError:
+                        pass
+            print(f"{args.sessions} sessions x {args.rounds} rounds, slider -> Passage updated: "
+                  f"median {statistics.median(all_lat):.2f} s, max {max(all_lat):.2f} s ({len(all_lat)} updates)")
+            time.sleep(1.0)
+            bad = 0
+            for q in pages:
+                v = _speed(q)
+                shown = _value(_text(q, "rv-delta"))
+                if abs(shown - expect(v)) > 1e-3:
+                    bad += 1
+                    print(f"  MISMATCH: page at {v:g} km/h shows {shown} (expected {expect(v):.3f})")
+            print(f"independent results: {len(pages) - bad} of {len(pages)} pages show the delta_dyn of their "
+                  f"own speed ({len({_speed(q) for q in pages})} distinct speeds)")
+            rss, hwm = _rss_mb(proc.pid)
+            print(f"server memory with {args.sessions + 1} sessions: RSS {rss:.0f} MB (peak {hwm:.0f} MB)")
+            b.close()
+    finally:
+        proc.terminate()
+        proc.wait(10)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,201 @@
+"""Real-browser tests of the dashboard: ``panel serve app.py`` driven by playwright + Debian chromium.
+
+Skipped (with the reason) when playwright or /usr/bin/chromium is missing.  Saves screenshots into
+docs/screenshots/ (used by the README).  Run alone with ``python -m pytest -m browser -q``.
+"""
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import time
+import urllib.parse
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.browser
+
+ROOT = Path(__file__).resolve().parent.parent
+SHOTS = ROOT / "docs" / "screenshots"
+CHROMIUM = "/usr/bin/chromium"
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
+# text of a Panel pane whose host element has the CSS class ``cls`` (content lives in a shadow root)
+SHADOW_TEXT = """(cls) => {
+  function find(root) {
+    for (const el of root.querySelectorAll('*')) {
+      if (el.classList && el.classList.contains(cls)) return el;
+      if (el.shadowRoot) { const r = find(el.shadowRoot); if (r) return r; }
+    }
+    return null;
+  }
+  const el = find(document);
+  if (!el || !el.shadowRoot) return null;
+  return Array.from(el.shadowRoot.children).filter(c => c.tagName !== 'STYLE').map(c => c.innerText).join(' ');
+}"""
+
+
+def _skip_reason():
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        return "playwright is not installed (pip install playwright)"
+    if not os.path.exists(CHROMIUM):
+        return f"no chromium at {CHROMIUM} (apt-get install chromium)"
+    return None
+
+
+if _skip_reason():
+    pytest.skip(_skip_reason(), allow_module_level=True)
+
+from playwright.sync_api import sync_playwright  # noqa: E402
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    port = _free_port()
+    env = dict(os.environ, RAILVIZ_CACHE=str(tmp_path_factory.mktemp("cache")))
+    proc = subprocess.Popen([sys.executable, "-m", "panel", "serve", "app.py", "--port", str(port),
+                             "--address", "127.0.0.1"], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    url = f"http://127.0.0.1:{port}/app"
+    t0 = time.time()
+    while True:
+        try:
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2)
+            break
+        except OSError:
+            if proc.poll() is not None or time.time() - t0 > 90:
+                out = proc.stdout.read() if proc.poll() is not None else ""
+                proc.kill()
+                pytest.fail(f"panel serve did not start: {out[-2000:]}")
+            time.sleep(0.2)
+    print(f"\nserver up after {time.time() - t0:.1f} s")
+    yield url
+    proc.terminate()
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield b
+        b.close()
+
+
+def _page(browser, url, errors, height=1000):
+    pg = browser.new_page(viewport={"width": 1400, "height": height})
+    pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(url)
+    return pg
+
+
+def _text(pg, cls):
+    return pg.evaluate(SHADOW_TEXT, cls) or ""
+
+
+def _wait_change(pg, cls, old, timeout=60.0, contains=None):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        txt = _text(pg, cls)
+        if txt and txt != old and any(ch.isdigit() for ch in txt) and (contains is None or contains in txt):
+            return txt, time.time() - t0
+        time.sleep(0.03)
+    raise AssertionError(f"{cls} did not change from {old!r} within {timeout} s")
+
+
+def _value(txt):
+    return float(txt.split()[-1] if not txt.endswith("mm") else txt.split()[-2])
+
+
+def _drag(pg, handle, dx):
+    bb = handle.bounding_box()
+    x, y = bb["x"] + bb["width"] / 2, bb["y"] + bb["height"] / 2
+    pg.mouse.move(x, y)
+    pg.mouse.down()
+    pg.mouse.move(x + dx, y, steps=6)
+    pg.mouse.up()
+
+
+def test_slider_vehicle_and_sweep(server, browser):
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    errors = []
+    t0 = time.time()
+    pg = _page(browser, server, errors, height=2300)
+    first, _ = _wait_change(pg, "rv-delta", "", contains=".")
+    # wait until the paper's default run is on the page (the indicator starts at 0.000)
+    if _value(first) == 0.0:
+        first, _ = _wait_change(pg, "rv-delta", first)
+    print(f"first page with data: {time.time() - t0:.2f} s")
+    pg.wait_for_timeout(500)
+    pg.screenshot(path=str(SHOTS / "dashboard.png"))
+    speed_text = pg.get_by_text("Speed V [km/h]").first.inner_text()
+    passage = pg.locator(".rv-cell").nth(1)
+    before = passage.screenshot()
+
+    # move the speed slider: the indicators (and with them every Passage plot) change
+    _drag(pg, pg.locator(".noUi-handle").first, 45)
+    after, dt_slider = _wait_change(pg, "rv-delta", first)
+    print(f"speed slider -> Passage updated in {dt_slider:.2f} s")
+    assert pg.get_by_text("Speed V [km/h]").first.inner_text() != speed_text
+    assert "V=" in pg.url                     # the URL carries the setting
+    pg.wait_for_timeout(300)
+    assert passage.screenshot() != before     # the plots were redrawn
+
+    # switch the vehicle: the schematic and the run follow
+    zsl = _text(pg, "rv-zsl")
+    pg.locator("select").first.select_option(label="Manchester type 1")
+    _wait_change(pg, "rv-zsl", zsl)
+    pg.get_by_text("Manchester type 1 at").first.wait_for(timeout=10_000)
+    assert "vehicle=manchester1" in pg.url
+    pg.wait_for_timeout(300)
+    pg.screenshot(path=str(SHOTS / "manchester.png"))
+
+    # a small sweep: the progress shows, then V_c
+    step = pg.locator("select", has=pg.locator("option", has_text="50"))
+    step.select_option("25")
+    pg.get_by_role("button", name="Run the sweep").click()
+    pg.get_by_text("runs done").first.wait_for(timeout=60_000)
+    pg.get_by_text("runs,").first.wait_for(timeout=150_000)   # the summary line "(n runs, k from the cache…)"
+    critical = pg.locator(".rv-cell").nth(3)
+    critical.scroll_into_view_if_needed()
+    pg.wait_for_timeout(500)
+    critical.screenshot(path=str(SHOTS / "critical-speed.png"))
+    assert not errors, errors
+
+
+def test_links_and_independent_sessions(server, browser):
+    """Two sessions opened from links with different settings get their own results."""
+    import railviz
+    from railviz.analysis.session import SessionModel
+
+    errors = []
+    pages, expect = [], []
+    for v in (180.0, 320.0):
+        state = {"V": v, "smooth": "true"}
+        pg = _page(browser, server + "?" + urllib.parse.urlencode(state), errors)
+        pages.append(pg)
+        inputs = dict(SessionModel().inputs(), speed_kmh=v, smooth=True)
+        expect.append(railviz.simulate(SessionModel.scenario_for(inputs), v).delta_dyn)
+    for pg, d in zip(pages, expect):
+        txt = ""
+        t0 = time.time()
+        while time.time() - t0 < 60 and not (txt and abs(_value(txt) - d) < 1e-3):
+            txt = _text(pg, "rv-delta")
+            time.sleep(0.05)
+        assert abs(_value(txt) - d) < 1e-3, (txt, d)
+    assert json.dumps(errors) == "[]"
