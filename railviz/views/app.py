@@ -8,6 +8,8 @@ a background thread, so the first page finds it in the cache.
 """
 from __future__ import annotations
 
+import os
+
 import panel as pn
 import param
 
@@ -189,8 +191,25 @@ def _safe(fn, *args):
         return exc
 
 
+LOOPBACK = ("127.0.0.1", "::1", "localhost")
+
+
+def remote_client() -> str | None:
+    """The client's address if this session comes from another machine and remote use is not allowed
+    (``RAILVIZ_ALLOW_REMOTE=1`` allows it); None for local browsers and outside a server."""
+    if os.environ.get("RAILVIZ_ALLOW_REMOTE") == "1" or not in_server():
+        return None
+    ip = getattr(pn.state.curdoc.session_context.request, "remote_ip", None)
+    return ip if ip and ip not in LOOPBACK and not ip.startswith("127.") else None
+
+
 def build_app():
-    """The served page (one per session): controls in the sidebar, the notebook cells in the main area."""
+    """The served page (one per session): controls in the sidebar, the notebook cells in the main area.
+    Sessions from other machines get a notice instead (local use only unless RAILVIZ_ALLOW_REMOTE=1)."""
+    ip = remote_client()
+    if ip is not None:
+        return pn.pane.Alert(f"This railviz server serves local browsers only (request from {ip}). "
+                             "Start it with RAILVIZ_ALLOW_REMOTE=1 to allow other machines.", alert_type="warning")
     dash = Dashboard()
     # Bootstrap: the page loads no web fonts (Fast templates fetch Google fonts: no network needed)
     tmpl = pn.template.BootstrapTemplate(
