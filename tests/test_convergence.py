@@ -66,3 +66,16 @@ def test_paper_corrugation_is_aliased_at_paper_dt():
         warnings.simplefilter("ignore", RailvizWarning)
         b = railviz.simulate("aln668", SPEED, **{"settings.dt": 3e-5}).delta_dyn
     assert _rel(a, b) > 0.02
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="element-passing artefact: the contact point misses the rail's local shear "
+                                       "deflection inside an element; manchester1 at its critical 145 km/h moves "
+                                       "~1.6 % (delta_dyn) and ~1.3 % (z_sl) from 4 to 8 elements per bay")
+def test_manchester_at_critical_speed_mesh_convergence():
+    def run(epb):
+        r = railviz.simulate("manchester1", 145.0, **SURFACES["smooth"], **{"settings.elements_per_bay": epb})
+        return r.delta_dyn, r.z_sl
+
+    base, fine = run(4), run(8)
+    assert _rel(fine[0], base[0]) < 0.01 and _rel(fine[1], base[1]) < 0.01, (base, fine)
