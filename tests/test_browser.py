@@ -165,6 +165,22 @@ def test_slider_vehicle_and_sweep(server, browser):
     pg.wait_for_timeout(300)
     pg.screenshot(path=str(SHOTS / "manchester.png"))
 
+    # an invalid value: a notification and an alert, the last good plots stay, the session goes on
+    good = _text(pg, "rv-delta")
+    pg.get_by_text("Advanced (numerics)").click()
+    dt_input = pg.get_by_label("Time step dt")
+    dt_input.fill("0.005")
+    dt_input.press("Enter")
+    pg.get_by_text("could not be run").first.wait_for(timeout=20_000)
+    for _ in range(100):                      # the toast and the alert both name the value
+        if pg.get_by_text("settings.dt = 0.005 is not allowed").count() >= 2:
+            break
+        pg.wait_for_timeout(100)
+    assert pg.get_by_text("settings.dt = 0.005 is not allowed").count() >= 2
+    assert _text(pg, "rv-delta") == good
+    pg.get_by_role("button", name="Reset to the paper's values").click()
+    pg.get_by_text("ALN668 at 250 km/h").first.wait_for(timeout=30_000)
+
     # a small sweep: the progress shows, then V_c
     step = pg.locator("select", has=pg.locator("option", has_text="50"))
     step.select_option("25")
