@@ -27,7 +27,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
-from test_browser import ARGS, CHROMIUM, _drag, _free_port, _text, _value  # noqa: E402
+from test_browser import ARGS, CHROMIUM, SHADOW_TEXT, _drag, _free_port, _text, _value  # noqa: E402
 
 
 def _rss_mb(pid: int) -> tuple[float, float]:
@@ -54,6 +54,29 @@ def _wait_new(pg, old, timeout=120.0):
             return txt, time.time() - t0
         time.sleep(0.02)
     raise TimeoutError(f"no update within {timeout} s (still {old!r})")
+
+
+# an in-page watcher: records Date.now() when the delta_dyn indicator changes (so waiting on one page
+# does not add to another page's latency)
+ARM = """(fn) => { const text = eval(fn); window.__rvOld = text('rv-delta'); window.__rvT = null;
+  clearInterval(window.__rvTimer);
+  window.__rvTimer = setInterval(() => { const t = text('rv-delta');
+    if (window.__rvT === null && t && t !== window.__rvOld) window.__rvT = Date.now(); }, 5); }"""
+
+
+def _arm(pg):
+    pg.evaluate(ARM, SHADOW_TEXT)
+
+
+def _changed_at(pg, timeout=120.0):
+    """Wall-clock time [s] at which the armed page saw its delta_dyn change."""
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        t = pg.evaluate("() => window.__rvT")
+        if t is not None:
+            return t / 1000.0
+        time.sleep(0.02)
+    raise TimeoutError("no update")
 
 
 def main(argv=None):
@@ -96,12 +119,11 @@ def main(argv=None):
             print(f"first page with data: {time.time() - t_up:.2f} s after the server was up")
             lat = []
             for dx in (40, -25, 30, -50, 20, 35):
-                old = _text(pg, "rv-delta")
+                _arm(pg)
                 _drag(pg, pg.locator(".noUi-handle").first, dx)
                 t0 = time.time()
                 try:
-                    _, dt = _wait_new(pg, old, 30)
-                    lat.append(time.time() - t0)
+                    lat.append(_changed_at(pg, 30) - t0)
                 except TimeoutError:
                     pass  # the drag landed on the same speed: no new run
             print(f"single session, slider -> Passage updated: median {statistics.median(lat):.3f} s, "
@@ -113,22 +135,21 @@ def main(argv=None):
             t0 = time.time()
             for _ in range(args.sessions):
                 q = b.new_context(viewport={"width": 1400, "height": 1000}).new_page()
-                q.goto(url)
+                q.goto(url, wait_until="commit")     # all users arrive at once
                 pages.append(q)
             firsts = [_wait_new(q, "")[1] for q in pages]
             print(f"{args.sessions} sessions opened: all with data after {time.time() - t0:.2f} s "
                   f"(slowest page {max(firsts):.2f} s after its own wait began)")
             all_lat = []
             for r in range(args.rounds):
-                olds = [_text(q, "rv-delta") for q in pages]
                 starts = []
                 for k, q in enumerate(pages):
+                    _arm(q)
                     _drag(q, q.locator(".noUi-handle").first, (-1) ** (k + r) * (10 + 7 * k))
                     starts.append(time.time())
                 for k, q in enumerate(pages):
                     try:
-                        _wait_new(q, olds[k], 120)
-                        all_lat.append(time.time() - starts[k])
+                        all_lat.append(_changed_at(q, 120) - starts[k])
                     except TimeoutError:
                         pass
             print(f"{args.sessions} sessions x {args.rounds} rounds, slider -> Passage updated: "

@@ -227,3 +227,20 @@ def test_critical_view_draws_a_sweep_result():
     assert view.z["pred"].location == 245.0
     assert "220" in view.status.object
     assert list(view.d["src"].data["y"]) == pytest.approx(list(1 + z))
+
+
+def test_a_finished_sweep_is_shared_with_other_sessions(tmp_path, monkeypatch):
+    """Session A runs a small sweep; session B with the same settings shows it at once."""
+    from railviz.views.critical import CriticalSpeedView
+
+    monkeypatch.setenv("RAILVIZ_CACHE", str(tmp_path))
+    settings = dict(speed_range=(400, 450), step=25, refine=False)
+    a = CriticalSpeedView(model=SessionModel(smooth=True), **settings)
+    a._start()                                   # no server: waits for the job
+    assert a.result is not None and [r["speed_kmh"] for r in a.result.rows] == [400.0, 425.0, 450.0]
+    ref = railviz.simulate("aln668", 425.0, corrugation_amplitude=0.0)
+    assert a.result.rows[1]["z_sl_mm"] == pytest.approx(ref.z_sl * 1e3, rel=1e-9)
+    b = CriticalSpeedView(model=SessionModel(smooth=True), **settings)
+    assert b.result is a.result
+    c = CriticalSpeedView(model=SessionModel(smooth=False), **settings)
+    assert c.result is None

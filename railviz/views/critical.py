@@ -118,7 +118,28 @@ class CriticalSpeedView(pn.viewable.Viewer):
         self._job = None
         self._poll = None
         self.model.param.watch(self._on_speed, ["speed_kmh"])
+        self.model.param.watch(self._on_settings, [k for k in SessionModel.INPUTS if k != "speed_kmh"])
+        self.param.watch(self._on_settings, ["speed_range", "step", "refine"])
         self._on_speed()
+        self._on_settings()
+
+    def _refine_step(self):
+        return max(1.0, self.step / 5) if self.refine else False
+
+    def _on_settings(self, *_):
+        """Show a sweep of these settings if one has finished (in any session); else mark the shown
+        curves as belonging to other settings."""
+        try:
+            sc = self.model.scenario()
+            job = SWEEPS.get((sc.digest(), tuple(self.speeds()), self._refine_step()))
+        except Exception:  # noqa: BLE001 - invalid settings: the passage reports them
+            return
+        if job is not None and job.result is not None:
+            self._scenario = sc
+            self.show(job.result, prediction_for(sc))
+        elif self.result is not None:
+            self.status.object = ("_The curves below are for other settings: run the sweep again for "
+                                  "these._")
 
     def speeds(self):
         lo, hi = self.speed_range
@@ -135,7 +156,7 @@ class CriticalSpeedView(pn.viewable.Viewer):
         except Exception as exc:  # noqa: BLE001 - invalid settings: say so, keep the page
             notify(error_message(exc))
             return
-        self._job = sweep_job(sc, speeds, max(1.0, self.step / 5) if self.refine else False)
+        self._job = sweep_job(sc, speeds, self._refine_step())
         self._scenario = sc
         self.progress.visible = True
         self.button.disabled = True

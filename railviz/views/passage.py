@@ -59,21 +59,20 @@ def passage_figures(res=None):
 def update_passage(figs, parts, res, axis: str = "time") -> None:
     """Put ``res`` (a railviz.Result) into the figures' sources."""
     t = finite(res.t)
-    wx = finite(res.wheel_x)
+    f = finite(res.contact_force) / 1e3
     for i, src in enumerate(parts["force_src"]):
-        x = t if axis == "time" else wx[:, i]
-        src.data = line_data(x, res.contact_force[:, i] / 1e3)
+        x = t if axis == "time" else res.wheel_x0[i] + res.speed_ms * t
+        src.data = line_data(x, f[:, i])
     figs["force"].xaxis.axis_label = AXES[axis]
     r_kn = float(res.R_static) / 1e3
     parts["r_static"].location = r_kn
-    x0 = float(t[0] if axis == "time" else wx[0, 0])
+    x0 = float(t[0] if axis == "time" else res.wheel_x0[0])
     parts["static_src"].data = {"x": [x0], "y": [r_kn], "label": [f"  R_static = {r_kn:.1f} kN"]}
 
-    d = res.sleeper_deflection[:, 0] * 1e3
+    d = finite(res.sleeper_deflection[:, 0] * 1e3)
     parts["sleeper_src"].data = line_data(t, d)
-    k = int(np.argmax(finite(d)))
-    parts["peak_src"].data = {"x": [float(t[k])], "y": [float(finite(d)[k])],
-                              "label": [f"z_sl = {float(finite(d)[k]):.3f} mm"]}
+    k = int(np.argmax(d))
+    parts["peak_src"].data = {"x": [float(t[k])], "y": [float(d[k])], "label": [f"z_sl = {float(d[k]):.3f} mm"]}
     figs["sleeper"].title.text = (f"Deflection of the Annex A sleeper (no. {int(res.sleeper_index[0])} at "
                                   f"x = {float(res.sleeper_x[0]):.2f} m; down positive)")
 

@@ -34,22 +34,30 @@ def finite(a) -> np.ndarray:
 
 
 def envelope(x: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS):
-    """Min/max envelope of y(x) (1-D) with at most ``max_points`` points; short records unchanged."""
+    """Min/max envelope of y(x) (1-D) with at most ``max_points`` points; short records unchanged.
+
+    The record is cut into max_points/2 runs of equal length (the remainder joins the last run);
+    each run contributes its minimum and its maximum, in the order they occur."""
     x, y = np.asarray(x, float), np.asarray(y, float)
     n = y.size
     if n <= max_points:
         return x, y
     nb = max_points // 2
-    edges = np.linspace(0, n, nb + 1).astype(np.int64)
-    lo = np.minimum.reduceat(y, edges[:-1])
-    hi = np.maximum.reduceat(y, edges[:-1])
-    i_lo = np.array([a + np.argmin(y[a:b]) for a, b in zip(edges[:-1], edges[1:])])
-    i_hi = np.array([a + np.argmax(y[a:b]) for a, b in zip(edges[:-1], edges[1:])])
-    first = i_lo <= i_hi
-    xs = np.empty(2 * nb); ys = np.empty(2 * nb)
-    xs[0::2] = np.where(first, x[i_lo], x[i_hi]); ys[0::2] = np.where(first, lo, hi)
-    xs[1::2] = np.where(first, x[i_hi], x[i_lo]); ys[1::2] = np.where(first, hi, lo)
-    return xs, ys
+    k = n // nb
+    rows = y[: nb * k].reshape(nb, k)
+    i_lo = np.argmin(rows, axis=1) + k * np.arange(nb)
+    i_hi = np.argmax(rows, axis=1) + k * np.arange(nb)
+    tail = y[nb * k:]
+    if tail.size:                                  # fold the remainder into the last run
+        j_lo, j_hi = nb * k + np.argmin(tail), nb * k + np.argmax(tail)
+        if y[j_lo] < y[i_lo[-1]]:
+            i_lo[-1] = j_lo
+        if y[j_hi] > y[i_hi[-1]]:
+            i_hi[-1] = j_hi
+    idx = np.empty(2 * nb, np.int64)
+    idx[0::2] = np.minimum(i_lo, i_hi)
+    idx[1::2] = np.maximum(i_lo, i_hi)
+    return x[idx], y[idx]
 
 
 def line_data(x, y, max_points: int = MAX_POINTS) -> dict:
