@@ -10,12 +10,13 @@ Scenarios of the rail surface:
 Each cell: delta_dyn, z_sl [mm], and their change in % against the finest run
 (most elements per bay, smallest dt).  Prints a text table (or --json).
 
-Reading the table: z_sl converges fast; delta_dyn converges only to first order in the element
-size, because the shape functions miss the rail's local shear deflection under the wheel inside
-an element (P a b / (L kappa G A), ~9 um at mid-element for 4 elements per bay).  The contact
-therefore sees a spurious irregularity passing at V * elements_per_bay / l_s.  On a smooth rail
-at 250 km/h elements_per_bay 8, 16, 32 give delta_dyn 1.191, 1.163, 1.153 (dt 6e-5 s), so the
-4 -> 8 change (< 1 %) understates the distance to the limit (~1.14-1.15).
+Reading the table: the wheel sees the rail's local static deflection inside the loaded element
+(kernels.shape.local_compliance, in series with Hertz).  Before that term was added, delta_dyn
+converged only to first order in the element size: the shape functions miss the rail's local
+shear deflection under the wheel (~9 um at mid-element for 4 elements per bay), and the contact
+saw a spurious irregularity passing at V * elements_per_bay / l_s (smooth rail, 250 km/h:
+elements_per_bay 4, 8, 16, 32 gave delta_dyn 1.192, 1.191, 1.163, 1.153).  With it, 2, 4, 8, 16
+give 1.1445, 1.1424, 1.1409, 1.1414 and z_sl 0.16008, 0.16013, 0.16014, 0.16014 mm.
 """
 from __future__ import annotations
 

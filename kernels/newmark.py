@@ -6,7 +6,10 @@ the linear part the scheme is unconditionally stable, second-order accurate, and
 damping (it elongates the period of modes with omega*dt not small, it does not amplify them).  The
 nonlinear contact is solved exactly each step (Newton on 4 unknowns) using the compliances of the
 pre-factored effective track matrix ``K + 4/dt^2 M + 2/dt C`` and of the vehicle's, so the
-coupling adds no stability limit either.  dt still has to resolve the excitation (corrugation,
+coupling adds no stability limit either.  Inside a rail element the wheel also sees the element's
+local static deflection under its own load (``shape.local_compliance``, in series with Hertz):
+without it the nodal interpolation misses the rail's shear/bending deflection between nodes and the
+wheel feels a spurious "element-passing" irregularity at V * elements_per_bay / l_s.  dt still has to resolve the excitation (corrugation,
 sleeper passing) for accuracy; the Python side warns when it does not.
 
 Each step: one sparse product with M and C, one sparse LU solve of the track, a 10x10 product for
@@ -16,7 +19,7 @@ import numpy as np
 
 from .contact import solve_contact
 from .jit import jit
-from .shape import displacement_shape
+from .shape import displacement_shape, local_compliance
 from .sparse import ell_pair_matvec, lu_solve_inplace
 
 OK, NON_FINITE, RUNAWAY, CONTACT_FAILED = 0, 1, 2, 3
@@ -39,7 +42,7 @@ def run_coupled(
     # effective stiffness, and rows of its inverse for the rail DOFs (Gt[2k + c] = row of node k's
     # w (c=0) or theta (c=1)), nonzero (above 1e-18 of the row's peak) only in [gt_lo, gt_hi); elements
     Ei, EMx, ECx, Lp, Li, Lx, Up, Ui, Ux, Udinv, Gt, gt_lo, gt_hi,
-    elem_dof, elem_x0, elem_len, elem_phi,
+    elem_dof, elem_x0, elem_len, elem_phi, rail_EI, rail_kGA,
     # vehicle: dense mass, damping, inverse effective stiffness, gravity, wheel DOFs
     Mv, Cv, Kvinv, fg, wheel_dof,
     # motion and contact
@@ -68,6 +71,7 @@ def run_coupled(
     elem = np.zeros(nw, np.int64)
     b = np.empty(nw)
     A = np.empty((nw, nw))
+    cloc = np.empty(nw)
     force = np.empty(nw)
     u_old = np.empty(n)
     uv_old = np.empty(nv)
@@ -107,7 +111,9 @@ def run_coupled(
             x = wheel_x0[i] + speed * t
             e = locate(x, elem_x0, elem[i])
             elem[i] = e
-            displacement_shape((x - elem_x0[e]) / elem_len[e], elem_len[e], elem_phi[e], N[i])
+            xi = (x - elem_x0[e]) / elem_len[e]
+            displacement_shape(xi, elem_len[e], elem_phi[e], N[i])
+            cloc[i] = local_compliance(xi, elem_len[e], rail_EI, rail_kGA)
         for i in range(nw):
             e = elem[i]
             w = 0.0
@@ -123,6 +129,7 @@ def run_coupled(
                     for m in range(4):
                         s += N[i, q] * g[elem_dof[ej, m]] * N[j, m]
                 A[i, j] = s + Kvinv[wheel_dof[i], wheel_dof[j]]
+            A[i, i] += cloc[i]
         its = solve_contact(b, A, kh, delta, force, 1e-13, 60)
         if its < 0:
             return CONTACT_FAILED, step

@@ -38,3 +38,24 @@ def displacement_shape_np(xi, L, phi):
     out = np.empty(4)
     displacement_shape(float(xi), float(L), float(phi), out)
     return out
+
+
+@jit
+def local_compliance(xi, L, EI, kGA):
+    """Deflection per unit force [m/N] under a point load at xi inside an element of length L
+    whose two end nodes are held fixed (w = theta = 0): the part of the exact static deflection
+    that the nodal interpolation cannot represent.  Two exact Timoshenko sub-elements of lengths
+    a = xi L and b = L - a share the loaded node; its 2x2 stiffness is condensed to w.
+    Zero at the nodes.  EI [N m^2], kGA [N]."""
+    a = xi * L
+    b = L - a
+    if a <= 1e-12 * L or b <= 1e-12 * L:
+        return 0.0
+    pa = 12.0 * EI / (kGA * a * a)
+    pb = 12.0 * EI / (kGA * b * b)
+    ca = EI / ((1.0 + pa) * a * a * a)
+    cb = EI / ((1.0 + pb) * b * b * b)
+    k11 = 12.0 * (ca + cb)
+    k12 = 6.0 * (-a * ca + b * cb)
+    k22 = (4.0 + pa) * a * a * ca + (4.0 + pb) * b * b * cb
+    return k22 / (k11 * k22 - k12 * k12)

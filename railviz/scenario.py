@@ -13,6 +13,7 @@ import hashlib
 import json
 import math
 import os
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,7 +40,8 @@ def _allowed(p: param.Parameter) -> str:
     lo, hi = p.bounds
     inc_lo, inc_hi = getattr(p, "inclusive_bounds", (True, True))
     kind = "an integer" if isinstance(p, param.Integer) else "a number"
-    unit = f" {p.label}" if p.label and p.label != "-" else ""
+    m = re.search(r"\[([^\]]+)\]\s*$", p.doc or "")
+    unit = f" {m.group(1)}" if m and m.group(1) != "-" else ""
     parts = []
     if lo is not None:
         parts.append(f"{'>=' if inc_lo else '>'} {lo:g}")

@@ -109,8 +109,8 @@ def test_invalid_runs_raise_simulation_error():
         railviz.simulate("aln668", 0.0)
     with pytest.raises(SimulationError, match=r"line_length = 15 m is too short"):
         railviz.simulate("aln668", 250, **{"settings.line_length": 15.0})
-    # a suspension so soft that the car body sags metres: stopped as runaway, advice names dt
-    with pytest.raises(SimulationError, match=r"diverged .*runaway.*settings\.dt="):
+    # a suspension so soft that the car body sags metres: refused before the run, naming the keys
+    with pytest.raises(SimulationError, match=r"sags .* m on its suspension.*vehicle\.primary_stiffness"):
         railviz.simulate("aln668", 250, **{"vehicle.primary_stiffness": 1.5e3, "vehicle.secondary_stiffness": 1.5e3,
                                            "settings.line_length": 25.0, "settings.corrugation_amplitude": 0.0})
 
@@ -135,7 +135,7 @@ def cli_cases(tmp_path):
         "bad --set value": (["aln668", "--speed", "250", "--set", "track.pad_stiffness=abc"], "'abc' is not allowed"),
         "bad speed": (["aln668", "--speed", "-5"], "speed = -5.0 km/h is not allowed"),
         "runaway run": (["aln668", "--speed", "250", "--set", "vehicle.primary_stiffness=1.5e3", "--set",
-                         "vehicle.secondary_stiffness=1.5e3", "--set", "settings.line_length=25"], "diverged"),
+                         "vehicle.secondary_stiffness=1.5e3", "--set", "settings.line_length=25"], "sags"),
     }
 
 

@@ -7,9 +7,9 @@ wavelength, above the step's Nyquist limit), so there the outputs depend on dt a
 emitted -- checked below so that the limitation stays documented.  The full table (elements per
 bay 1..8, dt 6e-5..1.5e-5) is printed by ``python benchmarks/convergence.py``.
 
-Caveat (see that script's docstring): delta_dyn converges only to first order in the element
-size, so passing the 4 -> 8 criterion does not mean that 4 elements per bay are within 1 % of the
-mesh limit (they are ~4 % above it on a smooth rail at 250 km/h).
+The wheel sees the rail's local deflection inside the loaded element (kernels.shape.
+local_compliance); without it delta_dyn converged only to first order in the element size (a
+spurious element-passing excitation).  With it 2, 4, 8 and 16 elements per bay agree within 0.3 %.
 """
 import warnings
 
@@ -50,11 +50,11 @@ def test_halving_dt_and_element_size_changes_outputs_by_less_than_1_percent(surf
 
 
 def test_coarse_mesh_is_not_converged():
-    """The test above can fail: one or two elements per bay are off by several % (the shape
-    functions miss the rail's local shear deflection under the wheel inside an element)."""
+    """The test above can fail: one element per bay (0.65 m, no node at midspan) misses the
+    bay's bending between sleepers and moves z_sl by more than 1 %."""
     base = _run(SURFACES["smooth"])
-    coarse = _run(SURFACES["smooth"], epb=2)
-    assert _rel(coarse[0], base[0]) > 0.02
+    coarse = _run(SURFACES["smooth"], epb=1)
+    assert _rel(coarse[1], base[1]) > 0.01
 
 
 @pytest.mark.slow
@@ -69,9 +69,6 @@ def test_paper_corrugation_is_aliased_at_paper_dt():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="element-passing artefact: the contact point misses the rail's local shear "
-                                       "deflection inside an element; manchester1 at its critical 145 km/h moves "
-                                       "~1.6 % (delta_dyn) and ~1.3 % (z_sl) from 4 to 8 elements per bay")
 def test_manchester_at_critical_speed_mesh_convergence():
     def run(epb):
         r = railviz.simulate("manchester1", 145.0, **SURFACES["smooth"], **{"settings.elements_per_bay": epb})

@@ -42,6 +42,7 @@ class Factored:
 # forces' response is added: the effective stiffness (mass-dominated at small dt) makes the rows
 # decay exponentially, and 1e-18 is far below double-precision rounding of the result.
 GT_TOL = 1e-18
+MAX_STATIC_SAG = 0.5   # m: a static suspension deflection beyond this is not a rail vehicle
 
 
 def _strip_diagonal(m: sp.csc_matrix):
@@ -117,7 +118,8 @@ def static_equilibrium(track: TrackModel, vehicle: VehicleModel, wheel_x, kh: fl
 
     The vehicle is condensed onto its wheels (F = F0 - S z: wheel loads as a function of the wheel
     displacements z), the track onto the contact points (w = C F, C = P^T K^-1 P), and the four
-    contact equations F = K_H (z - w + r)^1.5 are solved by Newton's method.
+    contact equations F = K_H (z - w + r)^1.5 are solved by Newton's method.  ``w`` includes the
+    rail's local deflection inside the loaded element (as in the time loop).
     Returns (u_track [m], u_vehicle [m, rad], contact forces [N], compressions [m]).
     """
     lu = static_lu if static_lu is not None else sla.splu(track.K.tocsc())
@@ -127,7 +129,8 @@ def static_equilibrium(track: TrackModel, vehicle: VehicleModel, wheel_x, kh: fl
     for i, (dofs, Nw) in enumerate(contact_vectors(track, wheel_x)):
         P[dofs, i] = Nw
     KtP = lu.solve(P)                       # track response to unit contact forces
-    Cs = P.T @ KtP                          # (nw, nw) m/N
+    Cs = P.T @ KtP                          # (nw, nw) m/N, plus each element's local part:
+    Cs += np.diag([track.local_compliance(x) for x in wheel_x])
     Kv, f = vehicle.K, vehicle.gravity_force
     I = np.setdiff1d(np.arange(Kv.shape[0]), WHEEL_DOF)
     W = WHEEL_DOF
@@ -155,6 +158,11 @@ def static_equilibrium(track: TrackModel, vehicle: VehicleModel, wheel_x, kh: fl
     uv = np.zeros(Kv.shape[0])
     uv[W] = z
     uv[I] = KII_inv @ (f[I] - Kv[np.ix_(I, W)] @ z)
+    sag = float(np.max(np.abs(uv[[0, 2, 4]] - z.mean())))
+    if sag > MAX_STATIC_SAG:
+        raise SimulationError(
+            f"the vehicle sags {sag:.3g} m on its suspension under its own weight (more than {MAX_STATIC_SAG:g} m): "
+            f"vehicle.primary_stiffness / vehicle.secondary_stiffness are too soft for its masses")
     return KtP @ F, uv, F, delta
 
 

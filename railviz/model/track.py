@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from kernels.shape import local_compliance
+
 from .timoshenko import element_mass, element_stiffness, shear_parameter
 
 
@@ -41,6 +43,8 @@ class TrackModel:
     ballast_dof: np.ndarray     # (n_s,) ballast block DOF
     line_length: float
     sleeper_spacing: float
+    EI: float = 0.0             # rail bending stiffness [N m^2]
+    kGA: float = 0.0            # rail shear stiffness kappa G A [N]
 
     @property
     def n_dof(self) -> int:
@@ -54,6 +58,12 @@ class TrackModel:
         """Index of the element containing position x [m]."""
         e = int(np.searchsorted(self.elem_x0, x, side="right") - 1)
         return min(max(e, 0), len(self.elem_x0) - 1)
+
+    def local_compliance(self, x: float) -> float:
+        """Local static compliance [m/N] of the rail under a point load at x inside its element
+        (zero at nodes); see :func:`kernels.shape.local_compliance`."""
+        e = self.element_at(x)
+        return float(local_compliance((x - self.elem_x0[e]) / self.elem_len[e], self.elem_len[e], self.EI, self.kGA))
 
     def nearest_sleeper(self, x: float) -> int:
         return int(np.argmin(np.abs(self.sleeper_x - x)))
@@ -175,4 +185,5 @@ def assemble_track(track: dict, settings: dict, supports: bool = True) -> TrackM
         elem_len=elem_len, elem_phi=elem_phi, sleeper_x=sx,
         sleeper_node=np.array(sleeper_node, np.int64), sleeper_dof=np.array(sleeper_dof, np.int64),
         ballast_dof=np.array(ballast_dof, np.int64), line_length=L, sleeper_spacing=ls,
+        EI=rp["EI"], kGA=rp["kGA"],
     )
