@@ -39,9 +39,10 @@ def locate(x, elem_x0, e):
 @jit
 def run_coupled(
     # track: mass and damping on one ELLPACK pattern (Ei; values EMx, ECx), LU factors of the
-    # effective stiffness, and rows of its inverse for the rail DOFs (Gt[2k + c] = row of node k's
-    # w (c=0) or theta (c=1)), nonzero (above 1e-18 of the row's peak) only in [gt_lo, gt_hi); elements
-    Ei, EMx, ECx, Lp, Li, Lx, Up, Ui, Ux, Udinv, Gt, gt_lo, gt_hi,
+    # effective stiffness, and rows of its inverse for the rail DOFs (row 2k + c: node k's w (c=0)
+    # or theta (c=1)), stored banded: Gb[row, j - gt_lo[row]] = Keff^-1[row's DOF, j] for j in
+    # [gt_lo, gt_hi) (outside, entries are below 1e-18 of the row's peak and taken as 0); elements
+    Ei, EMx, ECx, Lp, Li, Lx, Up, Ui, Ux, Udinv, Gb, gt_lo, gt_hi,
     elem_dof, elem_x0, elem_len, elem_phi, rail_EI, rail_kGA,
     # vehicle: dense mass, damping, inverse effective stiffness, gravity, wheel DOFs
     Mv, Cv, Kvinv, fg, wheel_dof,
@@ -125,9 +126,13 @@ def run_coupled(
                 ej = elem[j]
                 s = 0.0
                 for q in range(4):
-                    g = Gt[2 * e + q]
+                    row = 2 * e + q
+                    lo = gt_lo[row]
+                    hi = gt_hi[row]
                     for m in range(4):
-                        s += N[i, q] * g[elem_dof[ej, m]] * N[j, m]
+                        col = elem_dof[ej, m]
+                        if lo <= col < hi:
+                            s += N[i, q] * Gb[row, col - lo] * N[j, m]
                 A[i, j] = s + Kvinv[wheel_dof[i], wheel_dof[j]]
             A[i, i] += cloc[i]
         its = solve_contact(b, A, kh, delta, force, 1e-13, 60)
@@ -141,9 +146,10 @@ def run_coupled(
                 for q in range(4):
                     c = fi * N[i, q]
                     row = 2 * e + q
-                    g = Gt[row]
-                    for k in range(gt_lo[row], gt_hi[row]):
-                        u[k] += c * g[k]
+                    lo = gt_lo[row]
+                    g = Gb[row]
+                    for k in range(lo, gt_hi[row]):
+                        u[k] += c * g[k - lo]
                 wd = wheel_dof[i]
                 for p in range(nv):
                     uvs[p] -= fi * Kvinv[p, wd]

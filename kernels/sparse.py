@@ -1,4 +1,6 @@
 """Sparse linear algebra for the time loop: CSR products and a pre-factored LU solve."""
+import numpy as np
+
 from .jit import jit
 
 
@@ -46,3 +48,32 @@ def lu_solve_inplace(Lp, Li, Lx, Up, Ui, Ux, Udinv, x):
         if xj != 0.0:
             for k in range(Up[j], Up[j + 1]):
                 x[Ui[k]] -= Ux[k] * xj
+
+
+@jit
+def inverse_rows_banded(Lp, Li, Lx, Up, Ui, Ux, Udinv, dofs, tol, lo, hi, band):
+    """Rows ``dofs`` of A^-1 for a symmetric A = L U (factors as in :func:`lu_solve_inplace`),
+    each kept where it exceeds ``tol`` times its peak.  With ``band`` of width 0, only fills
+    ``lo``/``hi`` (first pass); with a wide enough ``band``, also stores the values:
+    band[r, j - lo[r]] = A^-1[dofs[r], j]."""
+    n = Udinv.shape[0]
+    x = np.zeros(n)
+    for r in range(dofs.shape[0]):
+        x[:] = 0.0
+        x[dofs[r]] = 1.0
+        lu_solve_inplace(Lp, Li, Lx, Up, Ui, Ux, Udinv, x)
+        peak = 0.0
+        for j in range(n):
+            peak = max(peak, abs(x[j]))
+        cut = tol * peak
+        a = 0
+        while abs(x[a]) <= cut:
+            a += 1
+        b = n
+        while abs(x[b - 1]) <= cut:
+            b -= 1
+        lo[r] = a
+        hi[r] = b
+        if band.shape[1] >= b - a:
+            for j in range(a, b):
+                band[r, j - a] = x[j]

@@ -80,7 +80,7 @@ def integrate(p: Prepared, wheel_x0, speed: float, n_steps: int, rec_dof, *, fie
     ext_hist = np.zeros(n_steps + 1) if ext_hist is None else np.asarray(ext_hist, float)
     status, step = newmark.run_coupled(
         fac.Ei, fac.EMx, fac.ECx,
-        fac.Lp, fac.Li, fac.Lx, fac.Up, fac.Ui, fac.Ux, fac.Udinv, fac.Gt, fac.gt_lo, fac.gt_hi,
+        fac.Lp, fac.Li, fac.Lx, fac.Up, fac.Ui, fac.Ux, fac.Udinv, fac.Gb, fac.gt_lo, fac.gt_hi,
         track.elem_dof, track.elem_x0, track.elem_len, track.elem_phi, track.EI, track.kGA,
         vm.M, vm.C, p.Kvinv, vm.gravity_force, WHEEL_DOF.astype(np.int64),
         wheel_x0, float(speed), dt, int(n_steps), kh, s["corrugation_amplitude"], s["corrugation_wavelength"],

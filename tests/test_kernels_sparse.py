@@ -35,14 +35,16 @@ def test_lu_solve_matches_direct_solve():
 
 
 def test_truncated_inverse_rows_cover_their_support():
-    """Gt rows are Keff^-1 rows; entries outside [gt_lo, gt_hi) are negligible (<= 1e-18 of the peak)."""
+    """Banded rows are Keff^-1 rows; entries outside [gt_lo, gt_hi) are negligible (<= 1e-18 of the peak)."""
     p = _prepared()
     f, t = p.factored, p.track
     dt = p.settings["dt"]
     keff = (t.K + 4 / dt**2 * t.M + 2 / dt * t.C).toarray()
     inv = np.linalg.inv(keff)
     rows = t.node_dof.ravel()
-    assert np.allclose(f.Gt, inv[rows], rtol=1e-9, atol=1e-9 * np.abs(inv).max())
+    for r in range(len(rows)):
+        lo, hi = f.gt_lo[r], f.gt_hi[r]
+        assert np.allclose(f.Gb[r, :hi - lo], inv[rows[r], lo:hi], rtol=1e-9, atol=1e-9 * np.abs(inv).max())
     for r in range(0, len(rows), 7):
         g = np.abs(inv[rows[r]])
         outside = np.r_[g[: f.gt_lo[r]], g[f.gt_hi[r]:]]

@@ -12,6 +12,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
 from kernels.shape import displacement_shape_np
+from kernels.sparse import inverse_rows_banded
 
 from ..errors import SimulationError
 from .track import TrackModel, assemble_track
@@ -29,8 +30,9 @@ class Factored:
     Ui: np.ndarray
     Ux: np.ndarray
     Udinv: np.ndarray
-    Gt: np.ndarray      # (2 n_nodes, n) rows of Keff^-1 for rail DOFs, node order
-    gt_lo: np.ndarray   # (2 n_nodes,) first index where |Gt row| > GT_TOL * its peak
+    Gb: np.ndarray      # (2 n_nodes, width) rows of Keff^-1 for the rail DOFs (node order), banded:
+                        # Gb[r, j - gt_lo[r]] = Keff^-1[rail DOF r, j] for gt_lo[r] <= j < gt_hi[r]
+    gt_lo: np.ndarray   # (2 n_nodes,) first index where |row| > GT_TOL * its peak
     gt_hi: np.ndarray   # (2 n_nodes,) one past the last such index
     Ei: np.ndarray      # (slots, n) ELLPACK pattern shared by M and C ...
     EMx: np.ndarray     # ... M values on it [kg]
@@ -65,19 +67,26 @@ def factor_effective(track: TrackModel, dt: float) -> Factored:
     U, ud = _strip_diagonal(lu.U)
     if np.any(ud <= 0) or not np.all(np.isfinite(ud)):
         raise SimulationError("the effective track matrix is not positive definite; check the track values")
-    rail_dofs = track.node_dof.ravel()
-    E = np.zeros((n, rail_dofs.size))
-    E[rail_dofs, np.arange(rail_dofs.size)] = 1.0
-    Gt = np.ascontiguousarray(lu.solve(E).T)
-    big = np.abs(Gt) > GT_TOL * np.abs(Gt).max(axis=1, keepdims=True)
-    gt_lo = np.argmax(big, axis=1).astype(np.int64)
-    gt_hi = (n - np.argmax(big[:, ::-1], axis=1)).astype(np.int64)
     Ei, EMx, ECx = ellpack_pair(track.M, track.C)
-    static_lu = sla.splu(track.K.tocsc())
-    return Factored(L.indptr.astype(np.int64), L.indices.astype(np.int64), L.data.copy(),
-                    U.indptr.astype(np.int64), U.indices.astype(np.int64), U.data.copy(), 1.0 / ud, Gt,
-                    gt_lo, gt_hi, Ei, EMx, ECx,
-                    static_lu)
+    f = Factored(L.indptr.astype(np.int64), L.indices.astype(np.int64), L.data.copy(),
+                 U.indptr.astype(np.int64), U.indices.astype(np.int64), U.data.copy(), 1.0 / ud,
+                 np.zeros((0, 0)), np.zeros(0, np.int64), np.zeros(0, np.int64), Ei, EMx, ECx,
+                 sla.splu(track.K.tocsc()))
+    f.Gb, f.gt_lo, f.gt_hi = banded_inverse_rows(f, track.node_dof.ravel())
+    return f
+
+
+def banded_inverse_rows(f: "Factored", dofs: np.ndarray):
+    """Rows ``dofs`` of Keff^-1 from its factors, each kept where it exceeds GT_TOL of its peak
+    (O(n) memory per row).  Returns (band (len(dofs), width), lo, hi)."""
+    dofs = np.ascontiguousarray(dofs, np.int64)
+    lo = np.zeros(dofs.size, np.int64)
+    hi = np.zeros(dofs.size, np.int64)
+    args = (f.Lp, f.Li, f.Lx, f.Up, f.Ui, f.Ux, f.Udinv, dofs, GT_TOL, lo, hi)
+    inverse_rows_banded(*args, np.zeros((dofs.size, 0)))          # pass 1: the windows
+    band = np.zeros((dofs.size, int((hi - lo).max())))
+    inverse_rows_banded(*args, band)                              # pass 2: the values
+    return band, lo, hi
 
 
 def ellpack_pair(A: sp.spmatrix, B: sp.spmatrix):
