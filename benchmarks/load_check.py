@@ -89,10 +89,11 @@ def main(argv=None):
     from railviz.analysis.session import SessionModel
 
     port = _free_port()
-    env = dict(os.environ, RAILVIZ_CACHE=tempfile.mkdtemp(prefix="railviz-load-"))
+    env = dict(os.environ, RAILVIZ_CACHE=tempfile.mkdtemp(prefix="railviz-load-"), RAILVIZ_TIMING="1")
+    log = tempfile.NamedTemporaryFile("w+", prefix="railviz-load-", suffix=".log", delete=False)
     t_start = time.time()
     proc = subprocess.Popen([sys.executable, "-m", "panel", "serve", "app.py", "--port", str(port), "--address",
-                             "127.0.0.1"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                             "127.0.0.1"], cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
     url = f"http://127.0.0.1:{port}/app"
     while True:
         try:
@@ -170,6 +171,12 @@ def main(argv=None):
     finally:
         proc.terminate()
         proc.wait(10)
+    times = re.findall(r"railviz-timing run=([\d.]+) update=([\d.]+)", Path(log.name).read_text())
+    if times:
+        run = [float(a) for a, _ in times]
+        upd = [float(b) for _, b in times]
+        print(f"server side, {len(times)} runs: simulation median {statistics.median(run):.3f} s "
+              f"(max {max(run):.3f}), page update median {statistics.median(upd):.3f} s (max {max(upd):.3f})")
 
 
 if __name__ == "__main__":

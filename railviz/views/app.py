@@ -8,7 +8,9 @@ a background thread, so the first page finds it in the cache.
 """
 from __future__ import annotations
 
+import logging
 import os
+import time
 
 import panel as pn
 import param
@@ -22,6 +24,9 @@ from .passage import PassageView
 from .receptance import ReceptanceView
 from .runtime import POOL, in_server, notify, on_session
 from .schematic import SchematicView
+
+LOG = logging.getLogger("railviz.dashboard")
+TIMING = os.environ.get("RAILVIZ_TIMING") == "1"   # log each run's compute and page-update times
 
 # URL query names of the shared settings
 URL_KEYS = {"vehicle": "vehicle", "speed_kmh": "V", "pad_stiffness": "kp", "ballast_stiffness": "kb",
@@ -135,8 +140,12 @@ class Dashboard(pn.viewable.Viewer):
         self.request()
 
     def _finished(self, _inputs, outcome):
+        t0 = time.perf_counter()
         ok = self.model.finish(outcome)
         self.passage.loading(self._runner.busy and _inputs != self.model.inputs())
+        if TIMING:
+            wall = getattr(outcome, "wall_s", float("nan")) + getattr(outcome, "setup_s", float("nan"))
+            LOG.warning("railviz-timing run=%.3f update=%.3f", wall, time.perf_counter() - t0)
         self.alert.visible = not ok
         if not ok:
             self.alert.object = (f"**This setting could not be run:** {self.model.error}  \n"

@@ -32,9 +32,10 @@ def passage_figures(res=None):
                   height=220)
     sleeper_src = empty_source("x", "y")
     sleeper.line("x", "y", source=sleeper_src, color="#8e44ad", line_width=1.6)
-    peak_src = empty_source("x", "y", "label")
+    peak_src = empty_source("x", "y", "label", "dx", "align")
     sleeper.scatter("x", "y", source=peak_src, size=9, color=ACCENT)
-    sleeper.text("x", "y", "label", source=peak_src, text_font_size="11px", x_offset=8, text_baseline="middle")
+    sleeper.text("x", "y", "label", source=peak_src, text_font_size="11px", x_offset="dx", text_align="align",
+                 text_baseline="middle")
 
     mapper = LinearColorMapper(palette=list(reversed(RdBu11)), low=-1, high=1)
     wave = fig("Rail deflection w(x, t): the waves the train drags along (down positive)",
@@ -72,7 +73,9 @@ def update_passage(figs, parts, res, axis: str = "time") -> None:
     d = finite(res.sleeper_deflection[:, 0] * 1e3)
     parts["sleeper_src"].data = line_data(t, d)
     k = int(np.argmax(d))
-    parts["peak_src"].data = {"x": [float(t[k])], "y": [float(d[k])], "label": [f"z_sl = {float(d[k]):.3f} mm"]}
+    right = k > 0.6 * len(d)                      # label on the left of a peak near the end
+    parts["peak_src"].data = {"x": [float(t[k])], "y": [float(d[k])], "label": [f"z_sl = {float(d[k]):.3f} mm"],
+                              "dx": [-10 if right else 10], "align": ["right" if right else "left"]}
     figs["sleeper"].title.text = (f"Deflection of the Annex A sleeper (no. {int(res.sleeper_index[0])} at "
                                   f"x = {float(res.sleeper_x[0]):.2f} m; down positive)")
 
