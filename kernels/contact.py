@@ -25,9 +25,13 @@ def solve_contact(b, A, kh, delta, force, tol, max_iter):
     Returns the number of iterations used, or -1 if Newton did not converge.
     """
     n = b.shape[0]
-    J = np.empty((n, n))
-    r = np.empty(n)
-    dF = np.empty(n)
+    return solve_contact_work(b, A, kh, delta, force, tol, max_iter, np.empty((n, n)), np.empty(n), np.empty(n))
+
+
+@jit
+def solve_contact_work(b, A, kh, delta, force, tol, max_iter, J, r, dF):
+    """:func:`solve_contact` with caller-provided scratch arrays J (n, n), r (n), dF (n)."""
+    n = b.shape[0]
     for it in range(max_iter):
         for j in range(n):
             d = delta[j]

@@ -33,6 +33,49 @@ def ell_pair_matvec(idx, va, vb, x, y, out):
 
 
 @jit
+def ell_pair_matvec2(idx, va, vb, x0, y0, x1, y1, out0, out1):
+    """Two independent products at once: out0 = A x0 + B y0, out1 = A x1 + B y1 (the index and
+    value loads are shared, which nearly doubles throughput)."""
+    n_slots, n = idx.shape
+    for i in range(n):
+        out0[i] = 0.0
+        out1[i] = 0.0
+    for s in range(n_slots):
+        ix = idx[s]
+        a = va[s]
+        b = vb[s]
+        for i in range(n):
+            j = ix[i]
+            out0[i] += a[i] * x0[j] + b[i] * y0[j]
+            out1[i] += a[i] * x1[j] + b[i] * y1[j]
+
+
+@jit
+def lu_solve_inplace2(Lp, Li, Lx, Up, Ui, Ux, Udinv, x, y):
+    """:func:`lu_solve_inplace` for two right-hand sides at once (shared index/value loads)."""
+    n = x.shape[0]
+    for j in range(n):
+        xj = x[j]
+        yj = y[j]
+        for k in range(Lp[j], Lp[j + 1]):
+            i = Li[k]
+            lv = Lx[k]
+            x[i] -= lv * xj
+            y[i] -= lv * yj
+    for j in range(n - 1, -1, -1):
+        d = Udinv[j]
+        xj = x[j] * d
+        yj = y[j] * d
+        x[j] = xj
+        y[j] = yj
+        for k in range(Up[j], Up[j + 1]):
+            i = Ui[k]
+            uv = Ux[k]
+            x[i] -= uv * xj
+            y[i] -= uv * yj
+
+
+@jit
 def lu_solve_inplace(Lp, Li, Lx, Up, Ui, Ux, Udinv, x):
     """Solve (L U) y = x in place. L: unit lower triangular, CSC, diagonal not stored.
     U: upper triangular, CSC, diagonal not stored, its inverse in ``Udinv``."""

@@ -10,7 +10,7 @@ import numpy as np
 
 from .analysis.metrics import annex_sleeper_position, delta_dyn, z_sl
 from .errors import SimulationError
-from .engine import integrate, prepare
+from .engine import integrate_many, prepare
 from .scenario import Scenario, load_scenario
 
 MIN_STEPS_PER_WAVELENGTH = 10
@@ -134,21 +134,29 @@ def simulate(scenario, speed_kmh: float, *, record_sleepers=(), **overrides) -> 
     record_sleepers: extra sleeper indices to record (the Annex A sleeper is always column 0).
     overrides: scenario values, as ``pad_stiffness=1e8`` or ``**{"track.pad_stiffness": 1e8}``.
     """
+    return simulate_many(scenario, [speed_kmh], record_sleepers=record_sleepers, **overrides)[0]
+
+
+def simulate_many(scenario, speeds_kmh, *, record_sleepers=(), **overrides) -> list[Result]:
+    """:func:`simulate` at several speeds [km/h] of one scenario, integrated together in pairs
+    (the kernel solves two problems at once faster than one after the other).  ``wall_s`` of each
+    result is its share of the batch's time, in proportion to its steps."""
     t_setup = time.perf_counter()
     sc = load_scenario(scenario).with_overrides(overrides)
     s = sc.settings
     dt = s["dt"]
-    speed_kmh = float(speed_kmh)
+    speeds_kmh = [float(v) for v in speeds_kmh]
     p = prepare(sc)
     vm, track = p.vehicle, p.track
-    travel = _check_geometry(sc, vm, speed_kmh)
-    V = speed_kmh / 3.6
-    n_steps = int(math.ceil(travel / V / dt))
-    msgs = []
-    w = corrugation_warning(s, V)
-    if w:
-        msgs.append(w)
-        warnings.warn(w, RailvizWarning, stacklevel=2)
+    travels = [_check_geometry(sc, vm, v) for v in speeds_kmh]
+    Vs = [v / 3.6 for v in speeds_kmh]
+    steps = [int(math.ceil(tr / V / dt)) for tr, V in zip(travels, Vs)]
+    msgs = [[] for _ in Vs]
+    for m, V in zip(msgs, Vs):
+        w = corrugation_warning(s, V)
+        if w:
+            m.append(w)
+            warnings.warn(w, RailvizWarning, stacklevel=3)
 
     xc0 = s["start_margin"] - vm.wheel_offset[0]
     wheel_x0 = xc0 + vm.wheel_offset
@@ -157,19 +165,27 @@ def simulate(scenario, speed_kmh: float, *, record_sleepers=(), **overrides) -> 
     for i in rec_idx:
         if not 0 <= i < len(track.sleeper_x):
             raise SimulationError(f"record_sleepers: sleeper {i} does not exist (0..{len(track.sleeper_x) - 1})")
+    rec_dof = track.sleeper_dof[np.array(rec_idx)]
     setup_s = time.perf_counter() - t_setup
-    t0 = time.perf_counter()
-    raw = integrate(p, wheel_x0, V, n_steps, track.sleeper_dof[np.array(rec_idx)], field_every=int(s["field_every"]))
-    wall = time.perf_counter() - t0
-    t, force = raw.t, raw.force
+    raws, walls = [], []
+    for k in range(0, len(Vs), 2):          # pairs: the kernel's fastest batch
+        t0 = time.perf_counter()
+        pair = integrate_many(p, wheel_x0, Vs[k:k + 2], steps[k:k + 2], rec_dof, field_every=int(s["field_every"]))
+        wall = time.perf_counter() - t0
+        raws += pair
+        walls += [wall * st / sum(steps[k:k + 2]) for st in steps[k:k + 2]]
     r_static = vm.static_wheel_load
-    return Result(
-        scenario=sc.name, speed_kmh=speed_kmh, t=raw.t, wheel_x0=wheel_x0, contact_force=raw.force,
-        compression=raw.compression, vehicle=raw.vehicle, sleeper_x=track.sleeper_x[np.array(rec_idx)],
-        sleeper_index=np.array(rec_idx), sleeper_deflection=raw.rec,
-        field_t=np.arange(raw.field.shape[0]) * raw.field_every * dt, field_x=track.node_x.copy(), field_w=raw.field,
-        all_sleeper_x=track.sleeper_x.copy(), R_static=r_static,
-        delta_dyn=delta_dyn(t, force[:, 2], r_static, s["dyn_window_length"] / V),
-        z_sl=z_sl(raw.rec[:, 0]), contact_loss=bool(np.any(force[1:] <= 0.0)),
-        n_dof=p.n_dof, n_steps=n_steps, wall_s=wall, setup_s=setup_s, dt=dt, warnings=msgs,
-    )
+    out = []
+    for raw, V, v_kmh, n_steps, wall, m in zip(raws, Vs, speeds_kmh, steps, walls, msgs):
+        t, force = raw.t, raw.force
+        out.append(Result(
+            scenario=sc.name, speed_kmh=v_kmh, t=t, wheel_x0=wheel_x0, contact_force=force,
+            compression=raw.compression, vehicle=raw.vehicle, sleeper_x=track.sleeper_x[np.array(rec_idx)],
+            sleeper_index=np.array(rec_idx), sleeper_deflection=raw.rec,
+            field_t=np.arange(raw.field.shape[0]) * raw.field_every * dt, field_x=track.node_x.copy(),
+            field_w=raw.field, all_sleeper_x=track.sleeper_x.copy(), R_static=r_static,
+            delta_dyn=delta_dyn(t, force[:, 2], r_static, s["dyn_window_length"] / V),
+            z_sl=z_sl(raw.rec[:, 0]), contact_loss=bool(np.any(force[1:] <= 0.0)),
+            n_dof=p.n_dof, n_steps=n_steps, wall_s=wall, setup_s=setup_s, dt=dt, warnings=m,
+        ))
+    return out

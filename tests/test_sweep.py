@@ -24,11 +24,11 @@ def fake_row(scenario, v):
 def fake(monkeypatch):
     calls = []
 
-    def row(sc, v):
-        calls.append(v)
-        return fake_row(sc, v)
+    def rows(sc, speeds):
+        calls.extend(speeds)
+        return [fake_row(sc, v) for v in speeds]
 
-    monkeypatch.setattr(runner, "compute_row", row)
+    monkeypatch.setattr(runner, "compute_rows", rows)
     return calls
 
 
@@ -73,22 +73,22 @@ def test_cache_hit_and_resume(fake, tmp_path):
 def test_interrupted_sweep_resumes(monkeypatch, tmp_path):
     done = []
 
-    def row(sc, v):
-        if v == 130:
+    def rows(sc, speeds):            # speeds run in pairs: (100, 110), (120, 130), (140,)
+        if 130 in speeds:
             raise KeyboardInterrupt
-        done.append(v)
-        return fake_row(sc, v)
+        done.extend(speeds)
+        return [fake_row(sc, v) for v in speeds]
 
-    monkeypatch.setattr(runner, "compute_row", row)
+    monkeypatch.setattr(runner, "compute_rows", rows)
     with pytest.raises(KeyboardInterrupt):
         railviz.sweep("aln668", [100, 110, 120, 130, 140], workers=1, cache_dir=tmp_path, refine=False)
-    assert done == [100, 110, 120]
+    assert done == [100, 110]
     sc = railviz.load_scenario("aln668")
     c = RowCache(sc, tmp_path)
     c._file(140).write_text('{"speed_kmh": 14')     # a torn file is ignored
-    monkeypatch.setattr(runner, "compute_row", fake_row)
+    monkeypatch.setattr(runner, "compute_rows", lambda sc, speeds: [fake_row(sc, v) for v in speeds])
     res = railviz.sweep("aln668", [100, 110, 120, 130, 140], workers=1, cache_dir=tmp_path, refine=False)
-    assert (res.n_cached, res.n_computed) == (3, 2)
+    assert (res.n_cached, res.n_computed) == (2, 3)
 
 
 def test_cache_env_and_version(fake, tmp_path, monkeypatch):

@@ -38,6 +38,28 @@ def compute_row(scenario, speed_kmh: float) -> dict:
     return {k: s[k] for k in ROW_FIELDS}
 
 
+def compute_rows(scenario, speeds_kmh) -> list[dict]:
+    """Rows of several speeds of one scenario, integrated together (see ``simulate_many``)."""
+    from ..simulate import simulate_many
+
+    try:
+        results = simulate_many(scenario, speeds_kmh)
+    except SimulationError as exc:
+        if len(speeds_kmh) == 1:
+            raise SimulationError(f"{scenario.name} at {speeds_kmh[0]:g} km/h: {exc}") from None
+        return [compute_row(scenario, v) for v in speeds_kmh]   # find which speed failed
+    return [{k: r.summary()[k] for k in ROW_FIELDS} for r in results]
+
+
+def compute_rows_quiet(scenario, speeds_kmh) -> list[dict]:
+    """:func:`compute_rows` without the per-run warnings (for worker processes)."""
+    from ..simulate import RailvizWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RailvizWarning)
+        return compute_rows(scenario, speeds_kmh)
+
+
 def compute_row_quiet(scenario, speed_kmh: float) -> dict:
     """:func:`compute_row` without the per-run warnings (for single-threaded worker processes)."""
     from ..simulate import RailvizWarning
@@ -67,13 +89,13 @@ def _check_workers(workers, pool):
 
 def _local_pool(pool: str, workers: int):
     if pool == "threads":
-        return ThreadPoolExecutor(workers, thread_name_prefix="railviz-sweep"), compute_row
+        return ThreadPoolExecutor(workers, thread_name_prefix="railviz-sweep"), compute_rows
     import multiprocessing as mp
 
     # forkserver: safe when the caller has threads (dashboard, Dask client); children load the
     # JIT cache and factor the track once each
     ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
-    return ProcessPoolExecutor(workers, mp_context=ctx), compute_row_quiet
+    return ProcessPoolExecutor(workers, mp_context=ctx), compute_rows_quiet
 
 
 def _dask_client(scheduler):
@@ -140,10 +162,12 @@ def run_rows(tasks, *, workers=None, pool=None, scheduler=None, cache=True, cach
         if progress:
             progress(done, total)
 
-    # longest runs (lowest speeds) first: better load balance
+    # longest runs (lowest speeds) first: better load balance; neighbouring speeds of one scenario
+    # in pairs, which the kernel integrates together
     todo.sort(key=lambda i: tasks[i][1])
     if not todo:
         return out
+    groups = _pairs(tasks, todo)
     if scheduler is not None:
         batch.pool, batch.workers = "dask", 0
         _run_dask(tasks, todo, scheduler, finish, batch)
@@ -155,19 +179,32 @@ def run_rows(tasks, *, workers=None, pool=None, scheduler=None, cache=True, cach
         warnings.simplefilter("ignore", RailvizWarning)  # one aggregated warning per sweep instead
         if batch.workers == 1:
             batch.pool = "serial"
-            for i in todo:
-                finish(i, compute_row(*tasks[i]))
+            for g in groups:
+                for i, row in zip(g, compute_rows(tasks[g[0]][0], [tasks[i][1] for i in g])):
+                    finish(i, row)
             return out
         ex, fn = _local_pool(pool, batch.workers)
         try:
-            pending = {ex.submit(fn, *tasks[i]): i for i in todo}
+            pending = {ex.submit(fn, tasks[g[0]][0], [tasks[i][1] for i in g]): g for g in groups}
             while pending:
                 ready, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for f in ready:
-                    finish(pending.pop(f), f.result())
+                    for i, row in zip(pending.pop(f), f.result()):
+                        finish(i, row)
         finally:
             ex.shutdown(wait=True, cancel_futures=True)
     return out
+
+
+def _pairs(tasks, todo) -> list[list[int]]:
+    """Consecutive task indices of ``todo`` grouped in pairs sharing a scenario."""
+    groups: list[list[int]] = []
+    for i in todo:
+        if groups and len(groups[-1]) == 1 and tasks[groups[-1][0]][0].digest() == tasks[i][0].digest():
+            groups[-1].append(i)
+        else:
+            groups.append([i])
+    return groups
 
 
 def _run_dask(tasks, todo, scheduler, finish, batch):
