@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -119,7 +120,9 @@ def _wait_change(pg, cls, old, timeout=60.0, contains=None):
 
 
 def _value(txt):
-    return float(txt.split()[-1] if not txt.endswith("mm") else txt.split()[-2])
+    """The last number in an indicator's text (nan if none yet)."""
+    nums = re.findall(r"-?\d+\.\d+", txt or "")
+    return float(nums[-1]) if nums else float("nan")
 
 
 def _drag(pg, handle, dx):
@@ -138,7 +141,7 @@ def test_slider_vehicle_and_sweep(server, browser):
     pg = _page(browser, server, errors, height=2300)
     first, _ = _wait_change(pg, "rv-delta", "", contains=".")
     # wait until the paper's default run is on the page (the indicator starts at 0.000)
-    if _value(first) == 0.0:
+    if not _value(first) > 0.0:
         first, _ = _wait_change(pg, "rv-delta", first)
     print(f"first page with data: {time.time() - t0:.2f} s")
     pg.wait_for_timeout(500)
@@ -146,6 +149,13 @@ def test_slider_vehicle_and_sweep(server, browser):
     speed_text = pg.get_by_text("Speed V [km/h]").first.inner_text()
     passage = pg.locator(".rv-cell").nth(1)
     before = passage.screenshot()
+
+    # the receptance is computed in the background and shown with its peak
+    pg.get_by_text("Coupled peak").first.wait_for(timeout=60_000)
+    rec_cell = pg.locator(".rv-cell").nth(2)
+    rec_cell.scroll_into_view_if_needed()
+    pg.wait_for_timeout(1500)
+    rec_cell.screenshot(path=str(SHOTS / "receptance.png"))
 
     # move the speed slider: the indicators (and with them every Passage plot) change
     _drag(pg, pg.locator(".noUi-handle").first, 45)

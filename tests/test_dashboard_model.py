@@ -209,6 +209,9 @@ def test_dashboard_builds_and_follows_the_model():
     df = pd.read_csv(d._csv())
     assert len(df) == good.n_steps + 1 and "F3_kN" in df
     assert b"Bokeh" in d._html().getvalue()
+    rs = d.receptance.summary
+    assert rs is not None and f"{rs['peak_hz_full']:.1f}" in d.about.table.object
+    assert b"Bokeh" in d._html().getvalue()
     assert build_app() is not None
 
 
@@ -244,3 +247,46 @@ def test_a_finished_sweep_is_shared_with_other_sessions(tmp_path, monkeypatch):
     assert b.result is a.result
     c = CriticalSpeedView(model=SessionModel(smooth=False), **settings)
     assert c.result is None
+
+
+# -- receptance data of the Receptance view -----------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def receptances():
+    from railviz.analysis.receptance_data import receptance_data
+
+    return {v: receptance_data(paper_scenario(v).with_overrides({"settings.corrugation_amplitude": 0.0}))
+            for v in ("aln668", "manchester1")}
+
+
+def _pinned_pinned_hz(track) -> float:
+    """First mode of a simply supported Timoshenko span of one sleeper bay (closed form)."""
+    E, A, I = track["rail_youngs_modulus"], track["rail_area"], track["rail_second_moment"]
+    G = E / (2 * (1 + track["rail_poisson_ratio"]))
+    rhoA, kGA, EI = track["rail_mass"], track["rail_shear_coefficient"] * G * A, E * I
+    rhoI, q = rhoA / A * I, np.pi / track["sleeper_spacing"]
+    a, b, c = rhoI * rhoA / kGA, rhoA + rhoI * q * q + EI * rhoA * q * q / kGA, EI * q ** 4
+    return float(np.sqrt((b - np.sqrt(b * b - 4 * a * c)) / (2 * a)) / (2 * np.pi))
+
+
+def test_impulse_fft_agrees_with_the_direct_solve(receptances):
+    """Time integration of the nonlinear model + FFT vs. the frequency-domain solve of the linearised one."""
+    for d in receptances.values():
+        assert d["peak_hz_full"] == pytest.approx(d["peak_hz_direct"], abs=1.5)
+        f = d["f"]
+        sel = (f > 30) & (f < 200)
+        h_fft = np.interp(f[sel], d["f_fft"], d["h_fft"])
+        assert np.allclose(h_fft, d["h_direct"][sel], rtol=0.05)
+
+
+def test_track_alone_peaks_at_the_pinned_pinned_frequency(receptances):
+    d = receptances["aln668"]
+    assert d["peak_hz_track"] == pytest.approx(_pinned_pinned_hz(paper_scenario("aln668").track), rel=0.03)
+
+
+def test_coupled_peaks_and_the_prediction(receptances):
+    a, m = receptances["aln668"], receptances["manchester1"]
+    assert 50 < m["peak_hz_direct"] < a["peak_hz_direct"] < 120      # one low peak; heavier wheels lower
+    for d in (a, m):
+        assert d["predicted_critical_speed_kmh"] == pytest.approx(3.6 * 0.65 * d["peak_hz_direct"])
+        assert np.all(np.isfinite(d["mode_w"])) and np.max(np.abs(d["mode_w"])) == pytest.approx(1.0)

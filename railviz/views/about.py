@@ -67,7 +67,8 @@ class AboutView(pn.viewable.Viewer):
                  ("Prediction 3.6·l_s·f [km/h]",
                   _fmt(3.6 * ls * paper["peak_hz_full"] if "peak_hz_full" in paper else None, "{:.0f}"),
                   _fmt(rs.get("predicted_critical_speed_kmh"), "{:.0f}")),
-                 ("Track alone: pinned-pinned resonance [Hz]", "800–1000", "—"),
+                 ("Track alone: pinned-pinned resonance [Hz] (midspan excitation)", "800–1000",
+                  _fmt(rs.get("peak_hz_track"), "{:.0f}") if rs.get("excitation") == "midspan" else "—"),
                  (f"Sleeper-passing frequency V/l_s at {m.speed_kmh:g} km/h [Hz]", "—", f"{f_pass:.1f}")]
         if res is not None:
             rows += [("R_static = weight / 8 wheels [kN]", "—", f"{res.R_static / 1e3:.1f}"),

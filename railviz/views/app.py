@@ -21,7 +21,7 @@ from .controls import Controls
 from .critical import CriticalSpeedView
 from .export import csv_file, html_file
 from .passage import PassageView
-from .receptance import ReceptanceView
+from .receptance import ReceptanceView, prediction_for
 from .runtime import POOL, in_server, notify, on_session
 from .schematic import SchematicView
 
@@ -98,8 +98,8 @@ class Dashboard(pn.viewable.Viewer):
         self.critical = CriticalSpeedView(model=m)
         self.about = AboutView(model=m)
         self.critical.param.watch(lambda e: setattr(self.about, "sweep_result", e.new), "result")
-        if "summary" in self.receptance.param:
-            self.receptance.param.watch(lambda e: setattr(self.about, "receptance_summary", e.new), "summary")
+        self.receptance.param.watch(self._receptance_shown, "summary")
+        self.about.param.update(sweep_result=self.critical.result, receptance_summary=self.receptance.summary)
         self.alert = pn.pane.Alert("", alert_type="danger", visible=False, sizing_mode="stretch_width")
         self.csv = pn.widgets.FileDownload(callback=self._csv, filename="railviz-run.csv", label="Download the run (CSV)",
                                            color="light", sizing_mode="stretch_width")
@@ -114,6 +114,11 @@ class Dashboard(pn.viewable.Viewer):
                                                      "refine": "refine"})
         m.param.watch(self._changed, list(SessionModel.INPUTS))
         self._first_run()
+
+    def _receptance_shown(self, event):
+        self.about.receptance_summary = event.new
+        if self.critical.result is not None:          # add the prediction to a sweep shown before
+            self.critical.show(self.critical.result, prediction_for(self.model.scenario()))
 
     # -- running ------------------------------------------------------------------------------
     def _first_run(self):
