@@ -21,7 +21,8 @@ from .controls import Controls
 from .critical import CriticalSpeedView
 from .export import csv_file, html_file
 from .passage import PassageView
-from .receptance import ReceptanceView, prediction_for
+from . import runtime
+from .receptance import ReceptanceView, prediction_for, receptance_job
 from .runtime import POOL, in_server, notify, on_session
 from .schematic import SchematicView
 
@@ -66,19 +67,26 @@ the sleeper-passing frequency V/l_s meets the coupled resonance of step 3: **V =
 
 
 def _warm():
-    """Compile/load the kernels and compute the paper's default run (fills the result cache)."""
+    """Compile/load the kernels and compute the paper's default run (fills the result cache), then
+    start the default receptance (so the first page finds both)."""
     try:
         SessionModel.compute(SessionModel().inputs())
     except Exception:  # noqa: BLE001 - warming is best effort; sessions report their own errors
         pass
+    finally:
+        runtime.WARMED.set()
+    try:
+        receptance_job(SessionModel().scenario(), "midspan")
+    except Exception:  # noqa: BLE001
+        pass
 
 
-WARMUP = POOL.submit(_warm)
+runtime.WARMUP = POOL.submit(_warm)
 
 
 def compute_after_warmup(inputs: dict):
     """SessionModel.compute, after the warm-up run (so the first session does not run it twice)."""
-    WARMUP.result()
+    runtime.after_warmup()
     return SessionModel.compute(inputs)
 
 

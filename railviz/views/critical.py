@@ -10,7 +10,7 @@ from concurrent.futures import wait
 
 import panel as pn
 import param
-from bokeh.models import BoxAnnotation, LinearAxis, Range1d, Span
+from bokeh.models import BoxAnnotation, DataRange1d, LinearAxis, Range1d, Span
 
 from ..analysis.jobs import JobRegistry
 from ..analysis.session import SPEED_RANGE, SessionModel, error_message
@@ -33,8 +33,8 @@ def sweep_job(scenario, speeds, refine):
 def curve_figure(title, y_label, color):
     p = fig(title, "speed V [km/h]", y_label, height=260)
     src = empty_source("x", "y")
-    p.line("x", "y", source=src, color=color, line_width=2)
-    p.scatter("x", "y", source=src, color=color, size=5)
+    main = [p.line("x", "y", source=src, color=color, line_width=2), p.scatter("x", "y", source=src, color=color, size=5)]
+    p.y_range = DataRange1d(renderers=main)       # the FRF on the extra axis must not widen this one
     p.x_range = Range1d(*SPEED_RANGE)
     vc = Span(location=0, dimension="height", line_color=ACCENT, line_width=2, visible=False)
     pred = Span(location=0, dimension="height", line_color="#117a65", line_dash="dashed", line_width=2,

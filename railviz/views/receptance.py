@@ -17,7 +17,7 @@ from ..analysis.jobs import JobRegistry
 from ..analysis.receptance_data import receptance_data, summary
 from ..analysis.session import SessionModel, error_message
 from .plots import ACCENT, empty_source, fig, finite
-from .runtime import JOB_POOL, in_server, notify, on_session
+from .runtime import JOB_POOL, after_warmup, in_server, notify, on_session
 
 RECEPTANCES = JobRegistry(JOB_POOL, size=16)
 EXCITATIONS = {"midspan": "midspan", "on-sleeper": "on a sleeper"}
@@ -31,7 +31,11 @@ def _smooth(scenario):
 def receptance_job(scenario, excitation: str):
     """The shared receptance job of a scenario (speed and corrugation do not matter)."""
     sc = _smooth(scenario)
-    return RECEPTANCES.get_or_start((sc.digest(), excitation), lambda progress: receptance_data(sc, excitation))
+
+    def work(progress):
+        after_warmup()                 # the first page's passage run goes first
+        return receptance_data(sc, excitation)
+    return RECEPTANCES.get_or_start((sc.digest(), excitation), work)
 
 
 def prediction_for(scenario):

@@ -9,6 +9,7 @@ the callback directly.
 from __future__ import annotations
 
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 
@@ -49,6 +50,16 @@ WORKERS = max(2, min(4, os.cpu_count() or 2))
 POOL = ThreadPoolExecutor(max_workers=WORKERS, thread_name_prefix="railviz")
 # sweeps and receptances: a sweep runs its own pool of workers, so one at a time here
 JOB_POOL = ThreadPoolExecutor(max_workers=2, thread_name_prefix="railviz-job")
+
+
+WARMUP = None                      # the app's warm-up Future (set by railviz.views.app)
+WARMED = threading.Event()         # set when the warm-up passage run has finished
+
+
+def after_warmup(timeout: float = 60.0) -> None:
+    """Wait for the app's warm-up passage run, if one was started (the first page's run goes first)."""
+    if WARMUP is not None:
+        WARMED.wait(timeout)
 
 
 def in_server() -> bool:
