@@ -146,7 +146,8 @@ def main(argv=None):
                 starts = []
                 for k, q in enumerate(pages):
                     _arm(q)
-                    _drag(q, q.locator(".noUi-handle").first, (-1) ** (k + r) * (10 + 7 * k))
+                    dx = (10 + 7 * k) if r % 2 == 0 else -(4 + 3 * k)     # speeds stay distinct
+                    _drag(q, q.locator(".noUi-handle").first, (-1) ** k * dx)
                     starts.append(time.time())
                 for k, q in enumerate(pages):
                     try:
