@@ -10,4 +10,6 @@ from .analysis.sweep import SweepResult, grid, sweep
 __all__ = ["simulate", "Result", "load_scenario", "Scenario", "available_scenarios", "available_vehicles",
            "ScenarioError", "SimulationError", "UserError", "RailvizWarning"]
 __all__ += ["sweep", "grid", "SweepResult"]
+from .analysis.receptance import ReceptanceResult, receptance
+__all__ += ["receptance", "ReceptanceResult"]
 __version__ = "0.1.0"

@@ -11,6 +11,7 @@ import importlib
 
 PLOT_MODULES = (
     "railviz.plots.sweep",
+    "railviz.plots.explain",
 )
 
 PLOTS: dict = {}
