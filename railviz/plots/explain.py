@@ -25,26 +25,27 @@ def figure(sweep_result, receptances: dict, width: int = 760, height: int = 300)
     if vc is not None:
         top = top * hv.VLine(vc).opts(color="#1f77b4", line_dash="dotted")
     vmax = max(r["speed_kmh"] for r in rows)
+    vmin = min(r["speed_kmh"] for r in rows)
     curves = []
     colors = {"midspan": "#d62728", "on-sleeper": "#9467bd"}
     title_bits = []
     for exc, res in receptances.items():
         ls = res.sleeper_spacing
-        sel = 3.6 * ls * res.f_direct <= vmax
+        sel = (3.6 * ls * res.f_direct >= vmin) & (3.6 * ls * res.f_direct <= vmax)
         H = hv.Dimension("H", label="receptance |H|", unit="m/N")
         c = colors.get(exc, "black")
         curves.append(hv.Curve((3.6 * ls * res.f_direct[sel], np.abs(res.H_direct[sel])), V, H,
                                label=f"direct, {exc}").opts(color=c, line_width=2))
-        fsel = (res.f_fft >= res.f_direct[0]) & (3.6 * ls * res.f_fft <= vmax)
+        fsel = (3.6 * ls * res.f_fft >= vmin) & (3.6 * ls * res.f_fft <= vmax)
         curves.append(hv.Curve((3.6 * ls * res.f_fft[fsel], np.abs(res.H_full[fsel])), V, H,
                                label=f"impulse FFT, {exc}").opts(color=c, line_dash="dashed"))
         curves.append(hv.VLine(res.predicted_critical_speed_kmh).opts(color=c, line_dash="dotted"))
-        title_bits.append(f"{exc}: {res.peak_hz_direct:.1f} Hz -> {res.predicted_critical_speed_kmh:.0f} km/h")
+        title_bits.append(f"{exc} {res.peak_hz_direct:.1f} Hz: {res.predicted_critical_speed_kmh:.0f} km/h")
     opts = dict(width=width, height=height, show_grid=True)
     tag = f"{sweep_result.scenario}{' (smooth rail)' if sweep_result.smooth else ''}"
     top = top.opts(title=f"{tag}: z_sl(V), critical speed {vc} km/h", **opts)
-    bottom = hv.Overlay(curves).opts(title="coupled receptance at V = 3.6 l_s f; " + "; ".join(title_bits),
-                                     legend_position="top_right", **opts)
+    bottom = hv.Overlay(curves).opts(title="|H| at V = 3.6 l_s f; predicted " + ", ".join(title_bits),
+                                     legend_position="top_left", **opts)
     return (top + bottom).cols(1).opts(shared_axes=True)
 
 
