@@ -277,6 +277,7 @@ def test_impulse_fft_agrees_with_the_direct_solve(receptances):
         sel = (f > 30) & (f < 200)
         h_fft = np.interp(f[sel], d["f_fft"], d["h_fft"])
         assert np.allclose(h_fft, d["h_direct"][sel], rtol=0.05)
+        assert np.all(np.isfinite(d["h_fft_stable"])) and d["t_stable"] > 0
 
 
 def test_track_alone_peaks_at_the_pinned_pinned_frequency(receptances):

@@ -1,7 +1,8 @@
 """Receptance view: the coupled train/track FRF under wheel 3 (impulse-FFT and direct), the track
 alone for comparison, the mode list and an animation of the dominant mode (Figs. 4-9 of the paper).
 
-Computed in the background when the vehicle, the track or the numerics change (about a second),
+Data from :mod:`railviz.analysis.receptance` (via :mod:`railviz.analysis.receptance_data`).
+Computed in the background when the vehicle, the track or the numerics change (a few seconds),
 shared between sessions (a module-level :class:`JobRegistry`); independent of speed and corrugation.
 """
 from __future__ import annotations
@@ -62,7 +63,7 @@ def receptance_figures():
     frf.line("x", "y", source=srcs["fft"], color="#5dade2", line_width=4, alpha=0.8,
              legend_label="coupled, impulse FFT (whole record)")
     frf.line("x", "y", source=srcs["stable"], color="#8e44ad", line_width=1.2, line_dash="dotted",
-             legend_label="coupled, FFT of the stabilised tail (scaled)")
+             legend_label="coupled, impulse FFT (stabilised tail)")
     frf.line("x", "y", source=srcs["direct"], color="black", line_width=1.5, line_dash="dashed",
              legend_label="coupled, direct solve")
     peaks = empty_source("x", "y", "label")
@@ -101,7 +102,8 @@ def draw_receptance(parts, d) -> None:
     ys = [float(np.interp(d["peak_hz_direct"], d["f"], d["h_direct"])),
           float(np.interp(d["peak_hz_track"], d["f_track"], d["h_track"]))]
     parts["peaks"].data = {"x": [p for p, _ in pk], "y": ys,
-                           "label": [f"{d['peak_hz_direct']:.1f} Hz", f"{d['peak_hz_track']:.0f} Hz (track)"]}
+                           "label": [f"{d['peak_hz_direct']:.1f} Hz",
+                                     f"{d['peak_hz_track']:.0f} Hz (track{', dip' if d['track_peak_is_dip'] else ''})"]}
     parts["rec_src"].data = {"x": finite(d["t"]), "y": finite(d["x"]) * 1e6}
     parts["cut"].location = float(d["t_stable"])
     x = finite(d["mode_x"])
@@ -162,7 +164,7 @@ class ReceptanceView(pn.viewable.Viewer):
         if job.finished:
             self._show(job)
             return
-        self.status.object = "Computing the receptance (about a second)…"
+        self.status.object = "Computing the receptance (a few seconds)…"
         self.plots.loading = True
         show = on_session(self._show)
         if in_server():
@@ -185,8 +187,9 @@ class ReceptanceView(pn.viewable.Viewer):
         self.data, self.summary = d, summary(d)
         self.status.object = (
             f"**Coupled peak {d['peak_hz_direct']:.1f} Hz** (direct) · impulse FFT {d['peak_hz_full']:.1f} Hz "
-            f"(whole record), {d['peak_hz_stabilized']:.1f} Hz (stabilised tail) · track alone: highest peak "
-            f"above 300 Hz at {d['peak_hz_track']:.0f} Hz · prediction V = 3.6 · {d['sleeper_spacing']:g} m · f = "
+            f"(whole record), {d['peak_hz_stabilized']:.1f} Hz (stabilised tail) · track alone: pinned-pinned "
+            f"{'dip' if d['track_peak_is_dip'] else 'peak'} at {d['peak_hz_track']:.0f} Hz (closed form "
+            f"{d['pinned_pinned_closed_form_hz']:.0f} Hz) · prediction V = 3.6 · {d['sleeper_spacing']:g} m · f = "
             f"**{d['predicted_critical_speed_kmh']:.0f} km/h**")
         rows = ["| mode | f [Hz] | damping ζ | share of the peak | where the energy is |", "|---:|---:|---:|---:|---|"]
         rows += [f"| {k + 1} | {m['freq_hz']:.1f} | {m['damping_ratio']:.3f} | {100 * m['share_at_peak']:.0f} % | "
