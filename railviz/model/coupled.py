@@ -127,7 +127,10 @@ def assemble_coupled(scenario, excitation: str = "midspan", vehicle: bool = True
     _, _, F0, _ = static_equilibrium(tm, vm, wheel_x, kh, np.zeros(4))
     if np.any(F0 <= 0):
         raise UserError("a wheel carries no static load; check the vehicle values")
-    kc = hertz_stiffness(kh, F0)
+    # linearised Hertz in series with the rail's local deflection inside the loaded element, as in
+    # the time loop (zero where a wheel stands on a node, e.g. wheel 3 at midspan or on a sleeper)
+    cloc = np.array([tm.local_compliance(x) for x in wheel_x])
+    kc = 1.0 / (1.0 / hertz_stiffness(kh, F0) + cloc)
     n = nt + N_VEHICLE_DOF
     G = np.zeros((4, n))
     for i, (dofs, Nw) in enumerate(contact_vectors(tm, wheel_x)):
