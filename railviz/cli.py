@@ -56,6 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    from .blas import limit_blas_threads
+
+    limit_blas_threads(1)
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -14,36 +14,10 @@ from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 
 import panel as pn
-import scipy.sparse.linalg  # noqa: F401 - loads SciPy's OpenBLAS, limited below
+
 from panel.io.state import set_curdoc
 
-def limit_blas_threads(n: int = 1) -> list[str]:
-    """Set the thread count of the OpenBLAS libraries loaded by NumPy/SciPy to ``n``; returns the
-    libraries changed.  The dashboard's parallelism is its worker pool: OpenBLAS threads on top of it
-    oversubscribe the cores, and the track factorisation's multi-RHS solve then slows down ~100x on a
-    busy 2-core machine (measured 5-9 s instead of 0.06 s)."""
-    import ctypes
-
-    done = []
-    try:
-        with open("/proc/self/maps") as fh:
-            paths = {line.split()[-1] for line in fh if "openblas" in line.lower() and line.rstrip().endswith(".so")}
-    except OSError:
-        return done
-    for path in sorted(paths):
-        try:
-            lib = ctypes.CDLL(path)
-        except OSError:
-            continue
-        for name in ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads",
-                     "openblas_set_num_threads64_", "openblas_set_num_threads"):
-            fn = getattr(lib, name, None)
-            if fn is not None:
-                fn(int(n))
-                done.append(f"{os.path.basename(path)}:{name}")
-                break
-    return done
-
+from ..blas import limit_blas_threads
 
 BLAS_LIMITED = limit_blas_threads(1)
 WORKERS = max(2, min(4, os.cpu_count() or 2))
