@@ -50,6 +50,7 @@ def receptance_data(scenario, excitation: str = "midspan") -> dict:
         "wheel_x": res.x_excitation + vm.wheel_offset - vm.wheel_offset[2],
         "mode_wheels": shape[n_track + 6: n_track + 10] / scale,
         "x_excitation": res.x_excitation,
+        "field_x": res.field_x, "field_t": res.field_t, "field_w": res.field_w,
     }
 
 

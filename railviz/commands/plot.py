@@ -12,6 +12,7 @@ import importlib
 PLOT_MODULES = (
     "railviz.plots.sweep",
     "railviz.plots.explain",
+    "railviz.plots.waves",
 )
 
 PLOTS: dict = {}

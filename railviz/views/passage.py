@@ -4,11 +4,10 @@ from __future__ import annotations
 import numpy as np
 import panel as pn
 import param
-from bokeh.models import ColorBar, LinearColorMapper, Span
-from bokeh.palettes import RdBu11
+from bokeh.models import Span
 
 from ..analysis.session import SessionModel, vehicle_label
-from .plots import ACCENT, WHEEL_COLORS, empty_source, fig, finite, hover, line_data, resample_field
+from .plots import ACCENT, WHEEL_COLORS, draw_wave, empty_source, fig, finite, hover, line_data, wave_figure
 
 AXES = {"time": "time [s]", "position": "wheel position x [m]"}
 
@@ -37,21 +36,14 @@ def passage_figures(res=None):
     sleeper.text("x", "y", "label", source=peak_src, text_font_size="11px", x_offset="dx", text_align="align",
                  text_baseline="middle")
 
-    mapper = LinearColorMapper(palette=list(reversed(RdBu11)), low=-1, high=1)
-    wave = fig("Rail deflection w(x, t): the waves the train drags along (down positive)",
-               "x along the rail [m]", "time [s]", height=320)
-    img_src = empty_source("image", "x", "y", "dw", "dh")
-    wave.image("image", x="x", y="y", dw="dw", dh="dh", source=img_src, color_mapper=mapper)
-    wave.add_layout(ColorBar(color_mapper=mapper, title="mm", width=10), "right")
+    wave, wave_parts = wave_figure("Rail deflection w(x, t): the waves the train drags along (down positive)")
     traj_src = empty_source("xs", "ys", "name")
     wave.multi_line("xs", "ys", source=traj_src, color="black", line_dash="dashed", line_width=1)
     annex_span = Span(location=0, dimension="height", line_color="#8e44ad", line_width=1.5)
     wave.add_layout(annex_span)
-    hover(wave, [("x", "$x{0.00} m"), ("t", "$y{0.000} s"), ("w", "@image{0.000} mm")],
-          renderers=[wave.renderers[0]])
     figs = dict(force=force, sleeper=sleeper, wave=wave)
     parts = dict(force_src=force_src, r_static=r_static, static_src=static_src, sleeper_src=sleeper_src,
-                 peak_src=peak_src, img_src=img_src, traj_src=traj_src, annex_span=annex_span, mapper=mapper)
+                 peak_src=peak_src, traj_src=traj_src, annex_span=annex_span, **wave_parts)
     if res is not None:
         update_passage(figs, parts, res, "time")
     return figs, parts
@@ -79,11 +71,7 @@ def update_passage(figs, parts, res, axis: str = "time") -> None:
     figs["sleeper"].title.text = (f"Deflection of the Annex A sleeper (no. {int(res.sleeper_index[0])} at "
                                   f"x = {float(res.sleeper_x[0]):.2f} m; down positive)")
 
-    xu, ft, img = resample_field(res.field_x, res.field_t, res.field_w * 1e3)
-    amp = float(np.max(np.abs(img))) or 1.0
-    parts["mapper"].update(low=-amp, high=amp)
-    parts["img_src"].data = {"image": [img], "x": [float(xu[0])], "y": [float(ft[0])],
-                             "dw": [float(xu[-1] - xu[0])], "dh": [float(max(ft[-1] - ft[0], 1e-9))]}
+    ft = draw_wave(parts, res.field_x, res.field_t, res.field_w * 1e3)
     tt = np.array([ft[0], ft[-1]])
     parts["traj_src"].data = {"xs": [list(res.wheel_x0[i] + res.speed_ms * tt) for i in range(4)],
                               "ys": [list(tt)] * 4, "name": [f"wheel {i + 1}" for i in range(4)]}

@@ -7,7 +7,8 @@ Long time records (66 000 steps at 40 km/h) are reduced to a min/max envelope of
 from __future__ import annotations
 
 import numpy as np
-from bokeh.models import ColumnDataSource, HoverTool
+from bokeh.models import ColorBar, ColumnDataSource, HoverTool, LinearColorMapper
+from bokeh.palettes import RdBu11
 from bokeh.plotting import figure
 
 MAX_POINTS = 3000
@@ -84,3 +85,26 @@ def resample_field(x: np.ndarray, t: np.ndarray, w: np.ndarray, nx: int = 400, n
     for k in range(w.shape[0]):
         img[k] = np.interp(xu, x, w[k])
     return xu, t, img.astype(np.float32)
+
+
+def wave_figure(title: str, height: int = 320):
+    """An x-t image of the rail deflection (diverging colours, down positive) and its parts."""
+    mapper = LinearColorMapper(palette=list(reversed(RdBu11)), low=-1, high=1)
+    wave = fig(title, "x along the rail [m]", "time [s]", height=height)
+    img_src = empty_source("image", "x", "y", "dw", "dh")
+    wave.image("image", x="x", y="y", dw="dw", dh="dh", source=img_src, color_mapper=mapper)
+    wave.add_layout(ColorBar(color_mapper=mapper, title="mm", width=10), "right")
+    hover(wave, [("x", "$x{0.00} m"), ("t", "$y{0.000} s"), ("w", "@image{0.000} mm")],
+          renderers=[wave.renderers[0]])
+    return wave, dict(img_src=img_src, mapper=mapper)
+
+
+def draw_wave(parts: dict, x, t, w_mm):
+    """Show the field w_mm(t, x) [mm] in a :func:`wave_figure`; returns the resampled time axis."""
+    xu, ft, img = resample_field(x, t, w_mm)
+    amp = float(np.max(np.abs(img))) if img.size else 1.0
+    parts["mapper"].update(low=-(amp or 1.0), high=amp or 1.0)
+    parts["img_src"].data = {"image": [img], "x": [float(xu[0])], "y": [float(ft[0]) if ft.size else 0.0],
+                             "dw": [float(xu[-1] - xu[0])],
+                             "dh": [float(max(ft[-1] - ft[0], 1e-9)) if ft.size else 1e-9]}
+    return ft

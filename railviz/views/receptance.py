@@ -17,7 +17,7 @@ from bokeh.models import Range1d, Span
 from ..analysis.jobs import JobRegistry
 from ..analysis.receptance_data import receptance_data, summary
 from ..analysis.session import SessionModel, error_message
-from .plots import ACCENT, empty_source, fig, finite
+from .plots import ACCENT, draw_wave, empty_source, fig, finite, wave_figure
 from .runtime import JOB_POOL, after_warmup, in_server, notify, on_session
 
 RECEPTANCES = JobRegistry(JOB_POOL, size=16)
@@ -80,6 +80,9 @@ def receptance_figures():
     cut = Span(location=0, dimension="height", line_color=ACCENT, line_dash="dashed", line_width=1.5)
     rec.add_layout(cut)
 
+    wave, wave_parts = wave_figure("Waves in the rail after the impulse, w(x, t) (cf. Fig. 5; down positive)",
+                                   height=280)
+
     mode = fig("Dominant coupled mode (animated; rail and wheels, shape normalised)", "x along the rail [m]",
                "w (down positive)", height=240)
     mode_src = empty_source("x", "shape", "y")
@@ -87,8 +90,8 @@ def receptance_figures():
     wheel_src = empty_source("x", "shape", "y", "color")
     mode.scatter("x", "y", source=wheel_src, size=14, color="color", line_color="black")
     mode.y_range = Range1d(1.6, -1.6)     # down positive: flipped axis
-    return (frf, rec, mode), dict(srcs=srcs, peaks=peaks, rec_src=rec_src, cut=cut, mode_src=mode_src,
-                                  wheel_src=wheel_src, mode_fig=mode)
+    return (frf, rec, mode, wave), dict(srcs=srcs, peaks=peaks, rec_src=rec_src, cut=cut, mode_src=mode_src,
+                                        wheel_src=wheel_src, mode_fig=mode, wave=wave_parts)
 
 
 def draw_receptance(parts, d) -> None:
@@ -106,6 +109,8 @@ def draw_receptance(parts, d) -> None:
                                      f"{d['peak_hz_track']:.0f} Hz (track{', dip' if d['track_peak_is_dip'] else ''})"]}
     parts["rec_src"].data = {"x": finite(d["t"]), "y": finite(d["x"]) * 1e6}
     parts["cut"].location = float(d["t_stable"])
+    if d["field_w"].size:
+        draw_wave(parts["wave"], d["field_x"], d["field_t"], d["field_w"] * 1e3)
     x = finite(d["mode_x"])
     sel = np.abs(x - d["x_excitation"]) < 14.0
     w = finite(d["mode_w"])[sel]
@@ -204,4 +209,7 @@ class ReceptanceView(pn.viewable.Viewer):
                              "modal damping):", margin=(5, 10, 0, 10)), self.table,
             pn.Row(pn.pane.Markdown("Animate the dominant mode:", margin=(8, 5)), self.player),
             pn.pane.Bokeh(self.figs[2], sizing_mode="stretch_width"),
+            pn.pane.Markdown("**Waves after the impulse** (Fig. 5): the excited point rings while the waves run "
+                             "along the rail and die out in the ballast.", margin=(5, 10, 0, 10)),
+            pn.pane.Bokeh(self.figs[3], sizing_mode="stretch_width"),
             sizing_mode="stretch_width")
