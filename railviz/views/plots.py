@@ -11,7 +11,7 @@ from bokeh.models import ColorBar, ColumnDataSource, HoverTool, LinearColorMappe
 from bokeh.palettes import RdBu11
 from bokeh.plotting import figure
 
-MAX_POINTS = 3000
+MAX_POINTS = 2000
 WHEEL_COLORS = ("#7f8c8d", "#2980b9", "#c0392b", "#27ae60")    # wheel 3 (index 2) in red
 ACCENT = "#c0392b"
 
@@ -75,7 +75,7 @@ def hover(p, tooltips, renderers=None):
     p.add_tools(HoverTool(tooltips=tooltips, renderers=renderers or "auto"))
 
 
-def resample_field(x: np.ndarray, t: np.ndarray, w: np.ndarray, nx: int = 400, nt: int = 300):
+def resample_field(x: np.ndarray, t: np.ndarray, w: np.ndarray, nx: int = 320, nt: int = 200):
     """The rail displacement w(t, x) on a uniform grid (nt x nx) for an image [same units as w]."""
     x, t, w = finite(x), finite(t), finite(w)
     step = max(1, int(np.ceil(w.shape[0] / nt)))
