@@ -2,6 +2,7 @@
 import json
 import math
 
+import numpy as np
 import pytest
 
 import railviz
@@ -177,3 +178,20 @@ def test_grid_local(fake, tmp_path):
     df = g.to_frame()
     assert list(df.columns[:2]) == ["track.pad_stiffness", "speed_kmh"] and len(df) == 8
     assert math.isclose(df["track.pad_stiffness"].iloc[-1], 2e8)
+
+
+def test_peaks_at_aliased_speeds_are_left_out(fake, tmp_path):
+    """A spike at a speed where the corrugation aliases into the vehicle/track band is reported as
+    an artefact, not as the critical speed; without aliasing the same spike would win."""
+    from railviz.analysis.sweep import SweepResult
+
+    speeds = list(range(200, 321, 5))
+    rows = [fake_row(None, v) for v in speeds]
+    for r in rows:                                    # a broad true peak at 250, a sharp spike at 300
+        v = r["speed_kmh"]
+        r["z_sl_mm"] = 0.15 + 0.01 * np.exp(-((v - 250) / 20) ** 2) + (0.05 if v == 300 else 0.0)
+    res = SweepResult("x", "d", False, rows, aliased_speeds_kmh=[300.0])
+    assert res.critical_speed_kmh == 250.0
+    assert res.artefact_peaks_kmh["z_sl_mm"] == [300.0]
+    assert res.summary()["critical_speed_with_artefacts_kmh"] == 300.0
+    assert SweepResult("x", "d", False, rows).critical_speed_kmh == 300.0

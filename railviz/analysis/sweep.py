@@ -59,15 +59,20 @@ def _refine_step(refine) -> float | None:
     raise UserError(f"refine = {refine!r} is not allowed: True, False or a step > 0 in km/h")
 
 
-def _ranked(rows, key) -> list[Peak]:
+def _ranked(rows, key, exclude=()) -> list[Peak]:
+    """Peaks of rows[key] over speed, most prominent first, leaving out peaks at ``exclude`` speeds
+    (time-step artefacts of an aliased corrugation)."""
     if len(rows) < 3:
         return []
-    return find_peaks_ranked([r["speed_kmh"] for r in rows], [r[key] for r in rows])
+    skip = {round(float(v), 6) for v in exclude}
+    peaks = find_peaks_ranked([r["speed_kmh"] for r in rows], [r[key] for r in rows])
+    return [p for p in peaks if round(float(p.speed), 6) not in skip]
 
 
-def _peaks(rows):
-    """(dominant peak of z_sl, dominant peak of delta_dyn), None where a curve has none."""
-    return tuple((_ranked(rows, k) or [None])[0] for k in ("z_sl_mm", "delta_dyn"))
+def _peaks(rows, exclude=()):
+    """(dominant peak of z_sl, dominant peak of delta_dyn), None where a curve has none; peaks at
+    ``exclude`` speeds do not count."""
+    return tuple((_ranked(rows, k, exclude) or [None])[0] for k in ("z_sl_mm", "delta_dyn"))
 
 
 @dataclass
@@ -97,13 +102,21 @@ class SweepResult:
 
     @property
     def peak_z_sl(self) -> Peak | None:
-        """Dominant peak of z_sl(V) [mm] over all rows."""
-        return _peaks(self.all_rows)[0]
+        """Dominant peak of z_sl(V) [mm] over all rows, peaks at aliased speeds left out."""
+        return _peaks(self.all_rows, self.aliased_speeds_kmh)[0]
 
     @property
     def peak_delta_dyn(self) -> Peak | None:
-        """Dominant peak of delta_dyn(V) over all rows."""
-        return _peaks(self.all_rows)[1]
+        """Dominant peak of delta_dyn(V) over all rows, peaks at aliased speeds left out."""
+        return _peaks(self.all_rows, self.aliased_speeds_kmh)[1]
+
+    @property
+    def artefact_peaks_kmh(self) -> dict:
+        """Peaks left out because the corrugation aliases into the vehicle/track band there
+        (speed [km/h] of each curve's peaks at those speeds, most prominent first)."""
+        band = {round(float(v), 6) for v in self.aliased_speeds_kmh}
+        return {k: [p.speed for p in _ranked(self.all_rows, k) if round(float(p.speed), 6) in band]
+                for k in ("z_sl_mm", "delta_dyn")}
 
     @property
     def critical_speed_kmh(self) -> float | None:
@@ -137,7 +150,8 @@ class SweepResult:
 
     def summary(self) -> dict:
         """The JSON object ``railviz sweep --json`` prints (promised keys first)."""
-        pz, pd_ = _peaks(self.all_rows)
+        pz, pd_ = self.peak_z_sl, self.peak_delta_dyn
+        raw_z, raw_d = _peaks(self.all_rows)
         return {
             "scenario": self.scenario,
             "critical_speed_kmh": pz.speed if pz else None,
@@ -158,6 +172,9 @@ class SweepResult:
             "workers": self.workers,
             "pool": self.pool,
             "aliased_speeds_kmh": list(self.aliased_speeds_kmh),
+            "artefact_peaks_kmh": self.artefact_peaks_kmh,
+            "critical_speed_with_artefacts_kmh": raw_z.speed if raw_z else None,
+            "critical_speed_delta_with_artefacts_kmh": raw_d.speed if raw_d else None,
             "warnings": list(self.warnings),
         }
 
@@ -194,7 +211,8 @@ def _corrugation_note(sc: Scenario, speeds) -> list:
     if band:
         notes.append(f"at {', '.join(f'{v:g}' for v in band)} km/h the corrugation sampled every dt = {s['dt']:g} s "
                      f"appears below {ALIAS_BAND_HZ:g} Hz, in the band of the coupled vehicle/track modes: peaks "
-                     f"there are artefacts of the time step (compare --smooth)")
+                     f"there are artefacts of the time step and are left out of the critical speed "
+                     f"(see artefact_peaks_kmh; compare --smooth)")
     return notes, band
 
 
@@ -209,7 +227,7 @@ def _run_many(scs, speeds, refine, opts, batch, t0) -> list[SweepResult]:
     if step is not None and len(speeds) >= 3:
         for k in range(len(scs)):
             want = set()
-            for p in _peaks(coarse[k]):
+            for p in _peaks(coarse[k], _corrugation_note(scs[k], speeds)[1]):
                 if p is not None:
                     want.update(refinement_speeds(speeds, p.speed, step))
             extra_speeds[k] = sorted(want)
