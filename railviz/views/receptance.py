@@ -23,6 +23,8 @@ from .runtime import JOB_POOL, after_warmup, in_server, notify, on_session
 RECEPTANCES = JobRegistry(JOB_POOL, size=16)
 EXCITATIONS = {"midspan": "midspan", "on-sleeper": "on a sleeper"}
 FRAMES = 36
+WAVE_T_MAX_S = 0.1        # s of the wave image
+WAVE_HALF_WIDTH_M = 12.0  # m either side of the excitation point
 
 
 def _smooth(scenario):
@@ -109,8 +111,10 @@ def draw_receptance(parts, d) -> None:
                                      f"{d['peak_hz_track']:.0f} Hz (track{', dip' if d['track_peak_is_dip'] else ''})"]}
     parts["rec_src"].data = {"x": finite(d["t"]), "y": finite(d["x"]) * 1e6}
     parts["cut"].location = float(d["t_stable"])
-    if d["field_w"].size:
-        draw_wave(parts["wave"], d["field_x"], d["field_t"], d["field_w"] * 1e3)
+    if d["field_w"].size:               # the first 0.1 s within 12 m of the excitation (Fig. 5)
+        tk = d["field_t"] <= WAVE_T_MAX_S
+        xk = np.abs(d["field_x"] - d["x_excitation"]) <= WAVE_HALF_WIDTH_M
+        draw_wave(parts["wave"], d["field_x"][xk], d["field_t"][tk], d["field_w"][tk][:, xk] * 1e3)
     x = finite(d["mode_x"])
     sel = np.abs(x - d["x_excitation"]) < 14.0
     w = finite(d["mode_w"])[sel]
