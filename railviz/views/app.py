@@ -150,6 +150,8 @@ class Dashboard(pn.viewable.Viewer):
             self._finished(None, _safe(compute_after_warmup, self.model.inputs()))
 
     def _changed(self, *_):
+        if TIMING:
+            LOG.warning("railviz-timing changed at=%.3f", time.time())
         self.request()
 
     def _finished(self, _inputs, outcome):
@@ -158,7 +160,8 @@ class Dashboard(pn.viewable.Viewer):
         self.passage.loading(self._runner.busy and _inputs != self.model.inputs())
         if TIMING:
             wall = getattr(outcome, "wall_s", float("nan")) + getattr(outcome, "setup_s", float("nan"))
-            LOG.warning("railviz-timing run=%.3f update=%.3f", wall, time.perf_counter() - t0)
+            LOG.warning("railviz-timing run=%.3f update=%.3f done at=%.3f", wall, time.perf_counter() - t0,
+                        time.time())
         self.alert.visible = not ok
         if not ok:
             self.alert.object = (f"**This setting could not be run:** {self.model.error}  \n"
