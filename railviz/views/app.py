@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import os
+import threading
 import time
 
 import panel as pn
@@ -27,6 +28,7 @@ from .runtime import POOL, in_server, notify, on_session
 from .schematic import SchematicView
 
 LOG = logging.getLogger("railviz.dashboard")
+SPINNER_DELAY_S = 0.35  # s: show the 'computing' spinner only for runs longer than this
 TIMING = os.environ.get("RAILVIZ_TIMING") == "1"   # log each run's compute and page-update times
 
 # URL query names of the shared settings
@@ -115,6 +117,8 @@ class Dashboard(pn.viewable.Viewer):
                                             label="Download the plots (HTML)", color="light",
                                             sizing_mode="stretch_width")
         self._runner = LatestRunner(POOL, compute_after_warmup, on_session(self._finished))
+        self._spin_token, self._spinning = None, False
+        self._spin = on_session(self._set_spinner)
         self._server = in_server()
         if pn.state.location is not None and self._server:
             pn.state.location.sync(m, URL_KEYS, on_error=self._url_error)
@@ -141,13 +145,29 @@ class Dashboard(pn.viewable.Viewer):
             self.request()
 
     def request(self):
-        """Recompute the passage for the current inputs (off the event loop when served)."""
+        """Recompute the passage for the current inputs (off the event loop when served).
+
+        The 'computing' spinner appears only if the run is still going after SPINNER_DELAY_S: a
+        spinner shown and hidden around every 0.2 s run costs the browser more than the run (two
+        extra layout passes), and a short run needs no spinner."""
         self.model.running = True
-        self.passage.loading(True)
         if self._server:
+            token = self._spin_token = object()
+            timer = threading.Timer(SPINNER_DELAY_S, self._spin_later, args=(token,))
+            timer.daemon = True
+            timer.start()
             self._runner.request(self.model.inputs())
         else:
             self._finished(None, _safe(compute_after_warmup, self.model.inputs()))
+
+    def _spin_later(self, token):
+        if token is self._spin_token and self.model.running:
+            self._spin(True)
+
+    def _set_spinner(self, flag: bool):
+        if flag != self._spinning:
+            self._spinning = flag
+            self.passage.loading(flag)
 
     def _changed(self, *_):
         if TIMING:
@@ -157,7 +177,9 @@ class Dashboard(pn.viewable.Viewer):
     def _finished(self, _inputs, outcome):
         t0 = time.perf_counter()
         ok = self.model.finish(outcome)
-        self.passage.loading(self._runner.busy and _inputs != self.model.inputs())
+        if not (self._runner.busy and _inputs != self.model.inputs()):
+            self._spin_token = None
+            self._set_spinner(False)
         if TIMING:
             wall = getattr(outcome, "wall_s", float("nan")) + getattr(outcome, "setup_s", float("nan"))
             LOG.warning("railviz-timing run=%.3f update=%.3f done at=%.3f", wall, time.perf_counter() - t0,

@@ -94,6 +94,9 @@ class PassageView(pn.viewable.Viewer):
         self.fmax = pn.indicators.Number(label="max contact force", value=0.0, format="{value:.1f} kN",
                                          font_size="28pt", title_size="11pt")
         self.info = pn.pane.Markdown("", styles={"color": "#555"}, margin=(0, 10))
+        # a small spinner beside the numbers: an overlay on the plot column would make the browser
+        # lay the plots out again twice per run (measured ~0.3 s of the slider-to-plot latency)
+        self.spinner = pn.indicators.LoadingSpinner(value=False, size=28, color="primary", margin=(18, 10))
         self.axis_w = pn.widgets.RadioButtonGroup.from_param(self.param.axis, options=list(AXES),
                                                              color="light", width=200)
         self.plots = pn.Column(*(pn.pane.Bokeh(self.figs[k], sizing_mode="stretch_width")
@@ -119,11 +122,11 @@ class PassageView(pn.viewable.Viewer):
         self.info.object = "  \n".join(notes)
 
     def loading(self, flag: bool) -> None:
-        """Show or clear the loading spinner on the plots."""
-        self.plots.loading = bool(flag)
+        """Show or clear the 'computing' spinner."""
+        self.spinner.value = bool(flag)
 
     def indicators(self):
-        return pn.Row(self.delta, self.zsl, self.fmax, sizing_mode="stretch_width")
+        return pn.Row(self.delta, self.zsl, self.fmax, self.spinner, sizing_mode="stretch_width")
 
     def __panel__(self):
         return pn.Column(
