@@ -19,18 +19,12 @@ def hertz_force(delta, kh):
 
 
 @jit
-def solve_contact(b, A, kh, delta, force, tol, max_iter):
-    """Solve for ``delta`` (in place; its entry values are the first guess) and ``force``.
+def solve_contact(b, A, kh, delta, force, tol, max_iter, J, r, dF):
+    """Solve for ``delta`` (in place; its entry values are the first guess) and ``force``, using
+    the caller's scratch arrays J (n, n), r (n), dF (n) (no allocation in the time loop).
 
     Returns the number of iterations used, or -1 if Newton did not converge.
     """
-    n = b.shape[0]
-    return solve_contact_work(b, A, kh, delta, force, tol, max_iter, np.empty((n, n)), np.empty(n), np.empty(n))
-
-
-@jit
-def solve_contact_work(b, A, kh, delta, force, tol, max_iter, J, r, dF):
-    """:func:`solve_contact` with caller-provided scratch arrays J (n, n), r (n), dF (n)."""
     n = b.shape[0]
     for it in range(max_iter):
         for j in range(n):

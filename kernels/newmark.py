@@ -21,7 +21,7 @@ and value loads (about 1.7x the throughput of one).  A problem whose run is over
 """
 import numpy as np
 
-from .contact import solve_contact_work
+from .contact import solve_contact
 from .jit import jit
 from .shape import displacement_shape, local_compliance
 from .sparse import ell_pair_matvec, ell_pair_matvec2, lu_solve_inplace, lu_solve_inplace2
@@ -170,7 +170,7 @@ def run_coupled(
                     A[i, j] = s + Kvinv[wheel_dof[i], wheel_dof[j]]
                 A[i, i] += cloc[i]
             dl = delta[p]
-            if solve_contact_work(bvec, A, kh, dl, force, 1e-13, 60, work_J, work_r, work_dF) < 0:
+            if solve_contact(bvec, A, kh, dl, force, 1e-13, 60, work_J, work_r, work_dF) < 0:
                 status[p] = CONTACT_FAILED
                 reached[p] = step
                 continue

@@ -1,18 +1,7 @@
-"""Sparse linear algebra for the time loop: CSR products and a pre-factored LU solve."""
+"""Sparse linear algebra for the time loop: ELLPACK products and a pre-factored LU solve."""
 import numpy as np
 
 from .jit import jit
-
-
-@jit
-def csr_matvec_add(ptr, idx, val, x, out):
-    """out += A @ x for A in CSR form (ptr, idx, val)."""
-    n = ptr.shape[0] - 1
-    for i in range(n):
-        s = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            s += val[k] * x[idx[k]]
-        out[i] += s
 
 
 @jit

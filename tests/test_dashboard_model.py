@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import dataclasses
-import io
 import threading
 from concurrent.futures import ThreadPoolExecutor
 

@@ -8,7 +8,6 @@ node at the contact point) and its own local flexibility of the loaded element (
 Hertz).  Only the assembled K, C, M of track and vehicle are shared.
 """
 import numpy as np
-import pytest
 
 from railviz import load_scenario
 from railviz.engine import integrate, prepare

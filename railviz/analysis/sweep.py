@@ -13,7 +13,6 @@ import math
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
 
 from ..errors import UserError
 from ..scenario import Scenario, load_scenario

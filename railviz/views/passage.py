@@ -7,7 +7,7 @@ import param
 from bokeh.models import Span
 
 from ..analysis.session import SessionModel, vehicle_label
-from .plots import ACCENT, WHEEL_COLORS, draw_wave, empty_source, fig, finite, hover, line_data, wave_figure
+from .plots import ACCENT, WHEEL_COLORS, draw_wave, empty_source, fig, finite, line_data, wave_figure
 
 AXES = {"time": "time [s]", "position": "wheel position x [m]"}
 
