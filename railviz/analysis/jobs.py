@@ -63,13 +63,14 @@ class JobRegistry:
                 self._jobs.move_to_end(key)
                 return job
             job = Job(key)
+            # submitted before the job is visible: another thread never sees a job without a future
+            job.future = self._ex.submit(fn, job.progress)
             self._jobs[key] = job
             while len(self._jobs) > self._size:
                 old_key, old = next(iter(self._jobs.items()))
                 if not old.finished:
                     break
                 self._jobs.pop(old_key)
-        job.future = self._ex.submit(fn, job.progress)
         job.future.add_done_callback(lambda f, k=key: self._drop_failed(k, f))
         return job
 
