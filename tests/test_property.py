@@ -12,7 +12,7 @@ import warnings
 
 import numpy as np
 import param
-from hypothesis import event, given, settings
+from hypothesis import event, example, given, settings
 from hypothesis import strategies as st
 
 import railviz
@@ -73,6 +73,7 @@ in_range = st.lists(st.sampled_from([k for k in KEYS if k[1] != "line_length"]),
 
 @settings(max_examples=max(settings.default.max_examples // 3, 10))
 @given(over=in_range, speed=st.floats(min_value=200, max_value=450))
+@example(over={"excitation.flat_length": 8.3e-160}, speed=200.0)    # once overflowed in a resolution check
 def test_values_inside_their_bounds_run_or_say_why(over, speed):
     """Every value inside its declared bounds: a finite run, or a railviz error naming the reason."""
     with warnings.catch_warnings():

@@ -240,7 +240,7 @@ def excitation_warnings(sc: Scenario, excitation, speed_ms: float, element_lengt
             out.append(f"{name} under-resolved: its shortest wavelength {lam:g} m passes in {steps:.2f} time steps "
                        f"(< {MIN_STEPS_PER_WAVELENGTH}); use dt <= {lam / (MIN_STEPS_PER_WAVELENGTH * speed_ms):.2g} s")
         omega = 2 * math.pi * speed_ms / lam
-        lam_b = 2 * math.pi * (ei / (t["rail_mass"] * omega**2)) ** 0.25
+        lam_b = 2 * math.pi * (ei / t["rail_mass"]) ** 0.25 / math.sqrt(omega)   # no overflow for tiny lambda
         if element_length > lam_b / MIN_ELEMENTS_PER_BENDING_WAVE:
             out.append(f"{name} under-resolved by the mesh: at {speed_ms * 3.6:g} km/h its wavelength {lam:g} m passes "
                        f"at {speed_ms / lam:.0f} Hz, where the rail's bending wave ({lam_b:.3g} m) spans "
