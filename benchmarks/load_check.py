@@ -9,7 +9,9 @@ pad stiffness slider instead.  Latency is measured per change: from the moment a
 its new slider value to the moment its own document receives the new contact-force data (the
 Passage is updated in the same server callback).  Prints p50, p95, errors (a change that got no
 update within ``--timeout`` s, a session that failed, a shown result that does not match its
-settings) and the server's memory (RSS of the server process, sampled during the run).
+settings) and the server's memory (RSS of the server process, sampled during the run); where the
+time went (``to_server``, ``in_server``, ``to_client`` p50/p95, from the server's timing log) and
+the CPU time the server and this client used during the rounds.
 
     python benchmarks/load_check.py [--sessions 30] [--rounds 8] [--period 4] [--json]
 
@@ -36,6 +38,13 @@ from browser_helpers import Server  # noqa: E402
 
 SPEEDS = [float(v) for v in range(40, 451, 5)]
 MAX_WALL_S = 900          # the whole check stops by itself after this
+
+
+def _cpu_s(pid: int) -> float:
+    """CPU time [s] (user + system) a process has used so far."""
+    with open(f"/proc/{pid}/stat") as fh:
+        fields = fh.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def _rss_mb(pid: int) -> float:
@@ -66,7 +75,8 @@ class Student:
         sliders = [m for m in doc.models if type(m).__name__ == "Slider"]
         self.speed = next(s for s in sliders if (s.title or "").startswith("Speed V"))
         self.pad = next(s for s in sliders if (s.title or "").startswith("Pad stiffness"))
-        self._sent = None
+        self._sent = self._sent_at = None
+        self.changes = []           # (sent, received) wall-clock times of each measured change
         self.pending = False
         self._got = threading.Event()
         self.force = self.delta = None
@@ -84,13 +94,14 @@ class Student:
     def _on_data(self, attr, old, new):
         if self._sent is not None and not self._got.is_set():
             self.latency = time.perf_counter() - self._sent
+            self.changes.append((self._sent_at, time.time()))
             self._got.set()
 
     def change(self, slider, value: float) -> None:
         """Set a slider's value as a browser does on release (value and value_throttled)."""
         def send():
             self._got.clear()
-            self._sent = time.perf_counter()
+            self._sent, self._sent_at = time.perf_counter(), time.time()
             slider.value = value
             slider._property_values["value_throttled"] = value     # readonly on the client: set as BokehJS does
             self.session.document.callbacks.trigger_on_change(
@@ -103,6 +114,42 @@ class Student:
 
     def close(self):
         self.loop.add_callback(self.session.close)
+
+
+def _quantiles(values: list[float]) -> tuple[float, float]:
+    """(p50, p95) of a list of latencies [s]."""
+    q = statistics.quantiles(values, n=20) if len(values) >= 2 else [values[0]] * 19
+    return round(statistics.median(values), 3), round(q[18], 3)
+
+
+def _split(students, log: str) -> dict:
+    """Where each change's time went, from the server's timing log (RAILVIZ_TIMING=1: when a
+    session's setting changed and when its update was done, by Bokeh session id): to the server
+    (send -> its callback runs), in the server (callback -> update done: the run, or the shared
+    result, and the figure update), back to the client (update done -> the client has the data:
+    the server's serialisation and sending, the client's parsing)."""
+    times: dict[str, dict[str, list[float]]] = {}
+    for kind, sid, at in re.findall(r"railviz-timing (changed|run=\S+ update=\S+) session=(\S+) (?:done )?at=([\d.]+)",
+                                    log):
+        times.setdefault(sid, {"changed": [], "done": []})["changed" if kind == "changed" else "done"].append(float(at))
+    parts: dict[str, list[float]] = {"to_server": [], "in_server": [], "to_client": []}
+    for s in students:
+        t = times.get(s.session.id)
+        if t is None:
+            continue
+        for sent, got in s.changes:
+            changed = next((c for c in t["changed"] if sent - 0.05 <= c <= got), None)
+            done = next((d for d in t["done"] if changed is not None and changed <= d <= got + 0.05), None)
+            if changed is None or done is None:
+                continue
+            parts["to_server"].append(changed - sent)
+            parts["in_server"].append(done - changed)
+            parts["to_client"].append(max(0.0, got - done))
+    out = {}
+    for name, vals in parts.items():
+        if vals:
+            out[f"{name}_p50_s"], out[f"{name}_p95_s"] = _quantiles(vals)
+    return out
 
 
 def _change_event(doc, model, attr, value):
@@ -136,7 +183,7 @@ def main(argv=None):
     server = Server(os.environ.get("RAILVIZ_CACHE", str(ROOT / ".railviz-cache")), folder / "server.log",
                     env={"RAILVIZ_TIMING": "1"}, warm=True)
     proc, url, t_start = server.proc, server.url, server.t_start
-    students, lat, errors, rss = [], [], [], []
+    students, lat, errors, rss, cpu = [], [], [], [], {}
     try:
         say(f"server answers after {server.wait():.1f} s; waiting for the warm-up")
         # the warm-up is done when a page of each vehicle shows its sweep at once: open one and wait
@@ -159,6 +206,7 @@ def main(argv=None):
                 errors.append(f"session {k} did not open: {exc}")
         say(f"{len(students)} sessions open after {time.time() - t0:.1f} s; RSS {_rss_mb(proc.pid):.0f} MB")
         speed = 250.0
+        cpu0, own0, wall0 = _cpu_s(proc.pid), time.process_time(), time.time()
         for r in range(args.rounds):
             if time.time() - t_start > MAX_WALL_S:
                 errors.append("stopped: the check's time limit")
@@ -195,6 +243,8 @@ def main(argv=None):
             say(f"round {r + 1}/{args.rounds}: V = {speed:g} km/h, {len(lat)} updates so far, RSS {rss[-1]:.0f} MB")
             time.sleep(max(0.0, t_round + args.period - time.time()))
         time.sleep(1.0)
+        cpu = {"rounds_wall_s": round(time.time() - wall0, 1), "server_cpu_s": round(_cpu_s(proc.pid) - cpu0, 1),
+               "client_cpu_s": round(time.process_time() - own0, 1)}
         # each session shows the delta_dyn of its own settings
         from railviz.dashboard.session import SessionModel
 
@@ -218,20 +268,8 @@ def main(argv=None):
     q = statistics.quantiles(lat, n=20) if len(lat) >= 2 else [float("nan")] * 19
     out = {"sessions": len(students), "changes": len(lat), "p50_s": round(statistics.median(lat), 3) if lat else None,
            "p95_s": round(q[18], 3) if lat else None, "max_s": round(max(lat), 3) if lat else None,
-           "errors": len(errors), "server_rss_MB": round(max(rss), 1) if rss else None}
-    # the server's share: from the change reaching the session to its update (per session)
-    text = (folder / "server.log").read_text()
-    changed = {}
-    server = []
-    for kind, sid, at in re.findall(r"railviz-timing (changed|run=\S+ update=\S+) session=(\w+) (?:done )?at=([\d.]+)",
-                                    text):
-        if kind == "changed":
-            changed.setdefault(sid, float(at))
-        elif sid in changed:
-            server.append(float(at) - changed.pop(sid))
-    if server:
-        qs = statistics.quantiles(server, n=20) if len(server) >= 2 else [server[0]] * 19
-        out["server_side_p50_s"], out["server_side_p95_s"] = round(statistics.median(server), 3), round(qs[18], 3)
+           "errors": len(errors), "server_rss_MB": round(max(rss), 1) if rss else None, **cpu}
+    out.update(_split(students, (folder / "server.log").read_text()))
     for e in errors[:20]:
         say("error:", e)
     if args.json:

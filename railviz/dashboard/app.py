@@ -19,6 +19,7 @@ made while the page was loading is kept.
 """
 from __future__ import annotations
 
+import gc
 import json
 import logging
 import os
@@ -29,6 +30,7 @@ import urllib.parse
 import panel as pn
 import param
 from bokeh.models import CustomJS, Div
+from panel.io.document import hold
 from panel.io.state import set_curdoc
 
 from railviz.dashboard import runtime
@@ -139,7 +141,23 @@ def serve_page() -> None:
 
 def start_server() -> None:
     """Once per server process (``app.py`` calls it; idempotent): BLAS limit, pools, warm-up."""
+    if TIMING and not any(getattr(cb, "railviz", False) for cb in gc.callbacks):
+        gc.callbacks.append(_log_gc)
     runtime.start(warm=_warm)
+
+
+_GC_START: list[float] = []
+
+
+def _log_gc(phase, info):
+    """With RAILVIZ_TIMING=1: log the garbage collections that hold the event loop (> 20 ms)."""
+    if phase == "start":
+        _GC_START[:] = [time.perf_counter()]
+    elif _GC_START and (dt := time.perf_counter() - _GC_START[0]) > 0.02:
+        LOG.warning("railviz-timing gc generation=%d took=%.3f at=%.3f", info["generation"], dt, time.time())
+
+
+_log_gc.railviz = True
 
 
 def url_state(args: dict) -> tuple[dict, list[str]]:
@@ -228,6 +246,7 @@ class Dashboard(pn.viewable.Viewer):
         self.url_box = pn.pane.Bokeh(self.url_model, visible=False)
         if self._server:
             pn.state.onload(self._after_load)
+            self._doc.on_session_destroyed(runtime.release_objects)
         self._first_run()
         # the Passage's numbers are on the page at once; the figures are built below
         self.passage = PassageView(model=m, figures=False)
@@ -241,6 +260,23 @@ class Dashboard(pn.viewable.Viewer):
         else:
             for name, _cls, _cell in VIEWS:
                 self._build(name)
+            self._after_build()
+
+    def _after_build(self):
+        if self.receptance is not None:
+            self.receptance.placed()
+        if self._server:
+            self._doc.add_next_tick_callback(self._settle_panes)
+
+    def _settle_panes(self):
+        """Right after the build: send every text pane's properties once.  Panel gives a pane's
+        first update the template's stylesheet objects, and each such change re-indexes the whole
+        document (0.1-0.2 s for a page of figures); done here, once for all panes, the session's
+        first change does not pay it."""
+        with hold(self._doc, freeze=True):
+            for view, pane in ((self.passage, "info"), (self.about, "table")):   # text a speed change rewrites
+                if view is not None:
+                    getattr(view, pane).param.trigger("object")
 
     # -- the views, built one per tick when served (the page request is answered first) ---------
     def _build(self, name: str):
@@ -264,8 +300,12 @@ class Dashboard(pn.viewable.Viewer):
         """Build every view's figures in one go (one patch to the browser)."""
         if not self._build_started:
             self._build_started = True
+            # (not under a hold or a frozen document: views built under one got the CDN's addresses
+            # for their stylesheets, which fail offline)
             while not self.built and self._build_next(chain=False):
                 pass
+            self._after_build()
+            runtime.keep_built_objects()
 
     def _build_next(self, chain: bool = True) -> bool:
         todo = [n for n, _c, _k in VIEWS if not self._is_built(n) and n not in self._failed]
@@ -399,10 +439,19 @@ class Dashboard(pn.viewable.Viewer):
 
     def _changed(self, *_):
         if TIMING:
-            LOG.warning("railviz-timing changed session=%x at=%.3f", id(self), time.time())
+            LOG.warning("railviz-timing changed session=%s at=%.3f", self._session_id(), time.time())
         self.request()
 
+    def _session_id(self) -> str:
+        """The Bokeh session's id (a client knows it too), for the timing log."""
+        ctx = getattr(self._doc, "session_context", None)
+        return getattr(ctx, "id", None) or f"{id(self):x}"
+
     def _finished(self, inputs, outcome):
+        with hold(self._doc):               # the changes go to the browser as one message
+            self._show_outcome(inputs, outcome)
+
+    def _show_outcome(self, inputs, outcome):
         t0 = time.perf_counter()
         m = self.model
         current = inputs is None or inputs == m.inputs()
@@ -414,8 +463,8 @@ class Dashboard(pn.viewable.Viewer):
         self._hide_long()
         if TIMING:
             wall = getattr(outcome, "wall_s", float("nan")) + getattr(outcome, "setup_s", float("nan"))
-            LOG.warning("railviz-timing run=%.3f update=%.3f session=%x done at=%.3f", wall,
-                        time.perf_counter() - t0, id(self), time.time())
+            LOG.warning("railviz-timing run=%.3f update=%.3f session=%s done at=%.3f", wall,
+                        time.perf_counter() - t0, self._session_id(), time.time())
         self.alert.visible = not ok
         if not ok:
             shown = ("The plots show the last good run (marked as such)." if m.result is not None
@@ -522,7 +571,11 @@ def build_app():
     tmpl = pn.template.BootstrapTemplate(
         title="railviz · the critical speed of a train/track system", sidebar=[dash.sidebar()],
         main=[dash.cells()], sidebar_width=340, header_background="#1b4f72", main_max_width="1150px",
-        theme="default", raw_css=[NARROW_CSS])
+        theme="default", raw_css=[NARROW_CSS],
+        # no header busy spinner: Panel's is one process-wide flag, so every session's spinner turned
+        # on for any session's work (and each event of one session updated all the others' pages);
+        # the Passage shows its own 'computing' state
+        busy_indicator=None)
     tmpl.dashboard = dash  # for tests and debugging
     return tmpl
 

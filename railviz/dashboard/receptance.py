@@ -86,6 +86,7 @@ class ReceptanceView(pn.viewable.Viewer):
         self._frf_panes, self.plots.objects = self.plots.objects, []
         self.mode_pane, self.wave_pane = pn.Column(sizing_mode="stretch_width"), pn.Column(sizing_mode="stretch_width")
         self._job = None
+        self._placed = self._animated = False
         self.model.param.watch(self._request, [*self.DEPENDS, "excitation"])
         self._request()
 
@@ -136,6 +137,22 @@ class ReceptanceView(pn.viewable.Viewer):
             wait([job.future])
             self._show(job)
 
+    def placed(self):
+        """Called once the view is on the page (the dashboard adds every view first)."""
+        self._placed = True
+        self._animate()
+
+    def _animate(self):
+        """The mode animation (a jscallback on the player), once the view is on the page and the
+        mode figures are in it.  A reference made earlier puts the mode's sources in the session's
+        document unseen by the client, which then receives their data changes for models it does
+        not have (a Python client fails on them); and once a jscallback is in a page, Panel scans the
+        whole page for links each time a view joins it (about 0.1 s each)."""
+        if self._placed and not self._animated and self.mode_pane.objects:
+            self._animated = True
+            self.player.jscallback(value=ANIMATE, args={"rail": self.figure.mode_src,
+                                                        "wheels": self.figure.wheel_src, "n": FRAMES})
+
     def _show(self, job):
         if job is not self._job:
             return                       # a newer request is on its way
@@ -150,11 +167,7 @@ class ReceptanceView(pn.viewable.Viewer):
             self.plots.objects = self._frf_panes
             self.mode_pane.objects = [pn.pane.Bokeh(self.figure.mode, sizing_mode="stretch_width")]
             self.wave_pane.objects = [pn.pane.Bokeh(self.figure.wave, sizing_mode="stretch_width")]
-            # the animation refers to the mode's sources only once they are on the page with data: a
-            # reference made earlier puts them in the session's document unseen by the client, which
-            # then receives their data changes for models it does not have (a Python client fails on them)
-            self.player.jscallback(value=ANIMATE, args={"rail": self.figure.mode_src,
-                                                        "wheels": self.figure.wheel_src, "n": FRAMES})
+            self._animate()
         with param.parameterized.batch_call_watchers(self):
             self.shown_key, self.shown_inputs = job.key, self._job_inputs
             self.data, self.summary = d, d.summary()
