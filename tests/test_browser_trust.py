@@ -9,7 +9,7 @@ import re
 import urllib.parse
 
 import pytest
-from browser_helpers import SHADOW_TEXT, skip_reason, wait_change, wait_warm
+from browser_helpers import SHADOW_TEXT, skip_reason, wait_change
 from conftest import HOSTILE_LABEL
 
 pytestmark = pytest.mark.browser
@@ -23,9 +23,9 @@ READY_MS = 120_000          # a first page on a loaded machine may take long: wa
 
 
 @pytest.fixture(scope="module")
-def warm(dashboard_server, browser):
-    """The server after its warm-up: a page that shows the default sweep (computed at start)."""
-    wait_warm(browser, dashboard_server)
+def warm(dashboard_server, _dashboard):
+    """The server after its warm-up (its log says so): the default sweep is computed."""
+    _dashboard.wait_warm()
     return dashboard_server
 
 

@@ -334,3 +334,31 @@ def test_dominant_mode_is_wheel_3_on_the_rail_under_it(receptances):
         assert np.abs(w[np.abs(x - x_exc) > 8.0]).max() < 1e-2 * np.abs(w).max(), name
         wheels = np.abs(d.mode.wheels)
         assert np.argmax(wheels) == 2 and wheels[:2].max() < 1e-3 * wheels[2], name
+
+
+def test_the_warm_up_says_when_it_is_done(monkeypatch, caplog):
+    """The server's log line that the browser tests wait for comes after every warm-up step."""
+    pytest.importorskip("panel")
+    from browser_helpers import WARM_DONE
+
+    from railviz.dashboard import app
+
+    steps = []
+
+    class Job:
+        def __init__(self, *a, **k):
+            steps.append(a[1:2] or ("sweep",))
+            self.future = self
+
+        def result(self):
+            return None
+
+    monkeypatch.setattr(app.RUNS, "run", lambda sc, v, pin=False: steps.append(("run", v)))
+    monkeypatch.setattr(app, "receptance_job", Job)
+    monkeypatch.setattr(app, "sweep_job", Job)
+    monkeypatch.setattr(app, "sweep_request", lambda st: (st,))
+    with caplog.at_level("WARNING", logger="railviz.dashboard"):
+        app._warm()
+    assert WARM_DONE == app.WARM_DONE
+    assert len(steps) == 4 * len(app.WARM_VEHICLES)              # run, 2 receptances, sweep per vehicle
+    assert [r.getMessage().startswith(WARM_DONE) for r in caplog.records] == [True]

@@ -124,11 +124,17 @@ def _warm():
         later.append(lambda st=settings: sweep_job(*sweep_request(st), pin=True).future.result())
         later.append(lambda i=inputs: receptance_job(SessionModel.scenario_for(i), "on-sleeper",
                                                      pin=True).future.result())
+    t0 = time.perf_counter()
     for step in first + later:
         try:
             step()
         except Exception:  # noqa: BLE001 - warming is best effort; sessions report their own errors
             LOG.exception("railviz: a warm-up step failed")
+    LOG.warning("%s in %.1f s: the default pages of %d vehicles are ready", WARM_DONE, time.perf_counter() - t0,
+                len(first) // 2)
+
+
+WARM_DONE = "railviz: warm-up done"      # the server's log line once the warm-up is over
 
 
 def serve_page() -> None:
