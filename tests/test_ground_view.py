@@ -48,3 +48,18 @@ def test_bad_layers_are_refused_with_a_message(view):
     table.loc[0, "poisson_ratio"] = 0.6
     view.layers_w.value = table
     assert view.result is before and "Not computed" in view.status.object and "0.6" in view.status.object
+
+
+def test_verdict_without_a_crossing_says_why_and_compares_the_rayleigh_speed():
+    from railviz.analysis.ground import ground
+    from railviz.figures.ground import governing
+
+    # stiff over soft: the fundamental mode leaks above ~1 Hz, the half-space's Rayleigh speed
+    # (206 km/h) is below the sleeper-passing speed (236 km/h)
+    res = ground("aln668", layers="rho=1500,vs=300,nu=0.3,h=3; rho=1500,vs=60,nu=0.49,h=inf")
+    assert not math.isfinite(res.critical_speed_ms) and np.isnan(res.soil_phase_velocity).any()
+    text = governing(res)
+    assert "leaks into the half-space" in text and "faster than any bending wave" not in text
+    assert "206 km/h, is below it" in text and "far above" not in text
+    res.sleeper_passing_peak_hz = None                  # ground(..., sleeper_passing=False)
+    assert "Rayleigh speed is 206 km/h" in governing(res)

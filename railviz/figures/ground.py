@@ -75,10 +75,18 @@ def governing(res, sweep_kmh: float | None = None) -> str:
     sweep = f" (the sweep's z_sl peak: {sweep_kmh:.0f} km/h)" if sweep_kmh else ""
     if gw is None:
         top = res.frequency_hz[-1]
+        leaky = ~np.isfinite(np.asarray(res.soil_phase_velocity, float))
+        why = (f"the ground's fundamental mode leaks into the half-space above "
+               f"{res.frequency_hz[np.argmax(leaky)]:.1f} Hz, a stiffer layer lying over a softer one"
+               if leaky.any() else "the ground is faster than any bending wave the track carries")
+        vr = 3.6 * res.rayleigh_speed_ms
+        if sp is None:
+            return (f"No ground-wave critical speed on this site: the track's and the ground's dispersion curves do "
+                    f"not meet below {top:g} Hz ({why}). The half-space's Rayleigh speed is {vr:.0f} km/h.")
+        where = "far above" if vr > 2 * sp else "above" if vr > sp else "below"
         return (f"No ground-wave critical speed on this site: the track's and the ground's dispersion curves do not "
-                f"meet below {top:g} Hz (the ground is faster than any bending wave the track carries), so only "
-                f"the sleeper-passing resonance remains: V = 3.6 l_s f = {sp:.0f} km/h{sweep}. The half-space's "
-                f"Rayleigh speed, {3.6 * res.rayleigh_speed_ms:.0f} km/h, is far above the trains' speeds.")
+                f"meet below {top:g} Hz ({why}), so only the sleeper-passing resonance remains: V = 3.6 l_s f = "
+                f"{sp:.0f} km/h{sweep}. The half-space's Rayleigh speed, {vr:.0f} km/h, is {where} it.")
     if sp is None or gw < sp:
         return (f"The ground wave governs: the track and the ground carry a wave of {gw:.0f} km/h at "
                 f"{res.critical_frequency_hz:.1f} Hz, reached before the sleeper-passing resonance"
