@@ -119,6 +119,8 @@ def test_ground_json_keys_and_both_explanations():
     ("rho=2000,E=30e6,vs=100,nu=0.35,h=inf", "give exactly one of youngs_modulus (E) and shear_wave_speed (vs)"),
     ("rho=2000,E=30e6,nu=0.35", "layer 1: missing thickness (h)"),
     ("rho=2000,E=abc,nu=0.35,h=inf", "layer 1: youngs_modulus E = 'abc' is not allowed"),
+    ("rho=101,E=1e12,nu=0.3,h=inf", "layer 1: shear-wave speed vs = sqrt(E / (2 (1 + nu) rho)) = 61709.6 is not "
+                                    "allowed: must be a number > 1 and <= 10000 m/s"),
     ("rho=2000,G=3e7,nu=0.35,h=inf", "layer 1: unknown key 'G'"),
 ])
 def test_bad_layers_are_one_line_errors(layers, needle):

@@ -191,7 +191,10 @@ def check_layer(values: dict, index: int, n_layers: int, where: str = "") -> dic
         raise ScenarioError(f"{tag}: give exactly one of youngs_modulus (E) and shear_wave_speed (vs), not {what}")
     rho, nu = out["density"], out["poisson_ratio"]
     if has_e:
-        out["shear_wave_speed"] = math.sqrt(out["youngs_modulus"] / (2.0 * (1.0 + nu)) / rho)
+        vs = math.sqrt(out["youngs_modulus"] / (2.0 * (1.0 + nu)) / rho)
+        # the speed that follows from E, nu and rho keeps within the bounds vs has when given
+        out["shear_wave_speed"] = check_number(SoilLayer, "shear_wave_speed", vs,
+                                               f"{tag}: shear-wave speed vs = sqrt(E / (2 (1 + nu) rho))")
     else:
         out["youngs_modulus"] = 2.0 * (1.0 + nu) * rho * out["shear_wave_speed"] ** 2
     out.setdefault("damping_ratio", 0.0)
