@@ -314,3 +314,45 @@ def test_a_standing_vehicle_starts_at_rest():
     rates = moving_start(p.track, p.vehicle, start_positions(sc.vehicle, sc.settings), 0.0,
                          sc.settings["hertz_coefficient"], sc.settings, p.factored.static_lu)
     assert all(not np.any(r) for r in rates)
+
+
+# -- found in the audit: receptance grids and modes, deeply nested files, a closed --out pipe ------
+@pytest.mark.parametrize("kw", [dict(f_max=1.0, df=2.0), dict(f_max=3.0), dict(df=1e9), dict(df=1e-9),
+                                dict(f_max=1e9), dict(decay_factor=0.0), dict(decay_factor=1.0),
+                                dict(decay_factor=-1.0), dict(decay_factor="x")])
+def test_receptance_grids_and_decay_outside_what_works_are_refused(kw, no_physics):
+    with pytest.raises(railviz.UserError) as info:    # once 'Factor is exactly singular', 2.9 TiB or no error
+        railviz.receptance("aln668", **kw)
+    assert "is not allowed" in str(info.value)
+
+
+def test_bay_receptance_grid_is_bounded():
+    with pytest.raises(railviz.UserError, match="at most"):
+        railviz.bay_receptance("aln668", df=1e-9)
+
+
+def test_receptance_counts_its_dense_modal_analysis(no_physics):
+    # 500 m x 32 elements per bay: ~51,000 DOF, whose dense eigenproblem needs ~120 GB
+    with pytest.raises(CostError, match="max_memory_gb"):
+        railviz.receptance("aln668", **{"settings.line_length": 500.0, "settings.elements_per_bay": 32})
+
+
+def test_deeply_nested_files_are_refused_or_recomputed(tmp_path):
+    deep = tmp_path / "deep.toml"
+    deep.write_text("a = " + "[" * 100_000)
+    with pytest.raises(railviz.ScenarioError, match="not valid TOML"):
+        railviz.load_scenario(deep)
+    sc = railviz.load_scenario("aln668").with_overrides(SHORT)
+    cache = RowCache(sc, tmp_path)
+    cache.path.mkdir(parents=True)
+    cache._file(300.0).write_text("[" * 100_000)
+    assert cache.get(300.0) is None
+
+
+def test_a_closed_pipe_behind_out_ends_quietly():
+    from railviz.cli.args import write_out
+
+    def write(path):
+        raise BrokenPipeError(32, "Broken pipe")
+    with pytest.raises(BrokenPipeError):                 # main() turns it into a quiet exit
+        write_out(os.devnull, write)

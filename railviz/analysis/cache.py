@@ -79,7 +79,7 @@ class RowCache:
         try:
             with open(self._file(speed_kmh)) as fh:
                 entry = json.load(fh)
-        except (OSError, ValueError):
+        except (OSError, ValueError, RecursionError):
             return None
         return self._valid(entry, speed_kmh)
 

@@ -33,13 +33,14 @@ import numpy as np
 from railviz.analysis import frf as _frf
 from railviz.analysis import modes as _modes
 from railviz.config.scenario import load_scenario
-from railviz.engine.cost import Limits, estimate_run
+from railviz.engine.cost import Limits, estimate_run, with_modes
 from railviz.engine.integrate import integrate, prepare
 from railviz.errors import UserError
 from railviz.model.coupled import EXCITATIONS, CoupledModel, assemble_coupled
 from railviz.model.timoshenko import pinned_pinned_hz
 
 PEAK_FMIN_HZ = 20.0
+MAX_DIRECT_POINTS = 100_000      # frequencies of one direct receptance grid
 SPLIT_FACTOR = 1.5
 
 
@@ -161,6 +162,18 @@ def direct_receptance(model: CoupledModel, f_max: float = 400.0, df: float = 1.0
     return f_dir, H_dir, _frf.peak(f_dir, np.abs(H_dir), PEAK_FMIN_HZ, f_max)
 
 
+def check_grid(f_max: float, df: float) -> int:
+    """The number of frequencies of the direct grid df, 2 df, ..., f_max; refused unless it reaches
+    above PEAK_FMIN_HZ (the peak search) and has at most MAX_DIRECT_POINTS."""
+    if f_max <= PEAK_FMIN_HZ + 2 * df:
+        raise UserError(f"f_max = {f_max:g} Hz with df = {df:g} Hz is not allowed: f_max must be above "
+                        f"{PEAK_FMIN_HZ:g} + 2 df = {PEAK_FMIN_HZ + 2 * df:g} Hz")
+    if f_max / df > MAX_DIRECT_POINTS:
+        raise UserError(f"f_max / df = {f_max / df:.3g} frequencies is not allowed: at most {MAX_DIRECT_POINTS:,}; "
+                        f"use a larger df or a smaller f_max")
+    return int(f_max / df)
+
+
 def _is_number(value) -> bool:
     numeric = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
     return numeric and math.isfinite(value)
@@ -185,6 +198,8 @@ def receptance(scenario, excitation: str = "midspan", vehicle: bool = True, cuto
         raise UserError(f"impulse_N = {impulse_N!r} is not allowed: must be a finite number > 0 (newtons)")
     if cutoff_s is not None and not (_is_number(cutoff_s) and cutoff_s >= 0):
         raise UserError(f"cutoff_s = {cutoff_s!r} is not allowed: must be >= 0 (seconds)")
+    if not (_is_number(decay_factor) and 0 < decay_factor < 1):
+        raise UserError(f"decay_factor = {decay_factor!r} is not allowed: must be a number > 0 and < 1")
     limits = Limits.of(max_steps, max_memory_gb)
     if excitation not in EXCITATIONS:
         raise UserError(f"excitation = {excitation!r} is not allowed: must be one of {', '.join(EXCITATIONS)}")
@@ -204,7 +219,12 @@ def receptance(scenario, excitation: str = "midspan", vehicle: bool = True, cuto
     cost = estimate_run(sc, [n_steps], 1, "the impulse run")
     n_fft = 1 << int(np.ceil(np.log2(max(n_steps + 1, 1.0 / (0.05 * dt)))))   # <= 0.05 Hz grid
     cost = dataclasses.replace(cost, bytes=cost.bytes + 6 * 16 * n_fft)       # the FFTs of the record
-    cost.check(limits, "use a larger settings.dt or a shorter duration_s")
+    pp_cf = None if vehicle else pinned_pinned_hz(sc.track)
+    fmax = f_max if f_max is not None else (400.0 if vehicle else 1.6 * pp_cf)
+    df = df if df is not None else (1.0 if vehicle else 2.0)
+    cost = with_modes(cost, check_grid(fmax, df))
+    cost.check(limits, "use a larger settings.dt, a shorter duration_s or fewer DOFs (settings.line_length, "
+                      "settings.elements_per_bay)")
     field_every = max(field_every, cost.field_every)
     timings = {}
     tk = time.perf_counter()
@@ -232,8 +252,6 @@ def receptance(scenario, excitation: str = "midspan", vehicle: bool = True, cuto
     timings["impulse"] = time.perf_counter() - tk
     t = np.arange(n_steps + 1) * dt
 
-    pp_cf = None if vehicle else pinned_pinned_hz(sc.track)
-    fmax = f_max if f_max is not None else (400.0 if vehicle else 1.6 * pp_cf)
     fmin = PEAK_FMIN_HZ
     f_fft, H_full = _frf.fft_receptance(x, hist, dt, n_fft)
     peak_full = _frf.peak(f_fft, np.abs(H_full), fmin, fmax)
@@ -243,7 +261,6 @@ def receptance(scenario, excitation: str = "midspan", vehicle: bool = True, cuto
     peak_tail = _frf.peak(f_fft, np.abs(H_tail), fmin, fmax)
 
     tk = time.perf_counter()
-    df = df if df is not None else (1.0 if vehicle else 2.0)
     f_dir, H_dir, peak_dir = direct_receptance(model, fmax, df)
     timings["direct_frf"] = time.perf_counter() - tk
 

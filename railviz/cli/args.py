@@ -73,6 +73,8 @@ def write_out(path, write) -> None:
     """``write(path)`` after :func:`check_out`; a failing write is a one-line UserError."""
     try:
         write(check_out(path))
+    except BrokenPipeError:               # --out /dev/stdout read by head: main() ends quietly
+        raise
     except OSError as exc:
         raise UserError(f"--out {str(path)!r}: cannot write ({exc.strerror or exc})") from None
 

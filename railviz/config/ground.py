@@ -270,6 +270,8 @@ def load_soil(soil) -> Soil:
         raise ScenarioError(f"{path}: cannot be read ({exc})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: not valid TOML (nested too deeply)") from None
     allowed_top = ("description", "source", "layers")
     for k in data:
         if k not in allowed_top:

@@ -156,6 +156,8 @@ def _read_toml(path: Path) -> dict:
         raise ScenarioError(f"{path}: not valid TOML (TOML files are UTF-8 text)") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: not valid TOML (nested too deeply)") from None
 
 
 def _section_values(section: str, data: dict, where: str, require_all: bool) -> dict:

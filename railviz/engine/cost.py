@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from railviz.errors import UserError
 from railviz.model.layout import track_size
@@ -21,6 +21,9 @@ N_WHEELS = 4
 NS_PER_DOF_STEP = 20.0           # ns per DOF per step of the time loop (bench: 16-17 ns on 2 cores)
 NS_PER_EXTRA_WHEEL_PAIR_STEP = 200.0   # ns per step per wheel pair beyond one car's 16 (3 cars at 250 km/h: 2.1-3.8 s)
 NS_PER_DOF_SETUP = 3000.0        # ns per DOF for assembly, factorisation and the banded inverse rows
+NS_PER_DOF3_MODES = 0.15         # receptance's dense eigenproblem of all modes, per DOF^3 (5 s at 3,400 DOF)
+BYTES_PER_DOF2_MODES = 48        # its dense K, M, eigenvectors and workspace (0.56 GB at 3,400 DOF)
+NS_PER_DOF_FRF_POINT = 500.0     # one sparse solve per direct frequency (400 x 3,400 DOF: 0.65 s)
 MAX_FIELD_FRAMES = 4000          # rail field records beyond this are decimated (field_every raised)
 DEFAULT_MAX_STEPS = 5_000_000    # about 80 s for the paper's 1008-DOF track
 DEFAULT_MAX_MEMORY_GB = 8.0      # per call, sized for a 24 GB machine running a few calls at once
@@ -113,3 +116,11 @@ def estimate_run(scenario, n_steps: list[int], n_recorded: int = 1, what: str = 
     seconds = (sum(n_steps) * (n_dof * NS_PER_DOF_STEP + extra_pairs * NS_PER_EXTRA_WHEEL_PAIR_STEP)
                + n_dof * NS_PER_DOF_SETUP) * 1e-9
     return Cost(what, n_dof, longest, sum(n_steps), batch * run_bytes + setup_bytes, seconds, every)
+
+
+def with_modes(cost: Cost, n_freqs: int) -> Cost:
+    """``cost`` plus a receptance's dense modal analysis (all ``n_dof`` modes) and its ``n_freqs``
+    direct solves."""
+    n = cost.n_dof
+    return replace(cost, bytes=cost.bytes + BYTES_PER_DOF2_MODES * n * n,
+                   seconds=cost.seconds + (NS_PER_DOF3_MODES * n**3 + NS_PER_DOF_FRF_POINT * n * n_freqs) * 1e-9)
