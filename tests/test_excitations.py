@@ -14,7 +14,7 @@ import railviz
 from railviz.config.scenario import load_scenario
 from railviz.engine.integrate import prepare
 from railviz.errors import ScenarioError, UserError
-from railviz.model.excitation import flat_depth, flat_drop
+from railviz.model.excitation import Excitation, bridged, flat_depth, flat_drop, wheel_reach
 from railviz.model.irregularity import band_rms, generate, psd, read_profile_csv
 
 SMOOTH = {"settings.corrugation_amplitude": 0.0}
@@ -275,3 +275,31 @@ def test_scenario_file_sections_and_errors(tmp_path):
         with pytest.raises(ScenarioError, match=what) as e:
             load_scenario(bad)
         assert "\n" not in str(e.value) and str(bad) in str(e.value)
+
+
+@pytest.mark.parametrize("depth, length", [(0.01, 0.02), (0.001, 0.02), (1e-3, 0.3)])
+def test_the_wheel_reaches_into_a_v_as_its_geometry_says(depth, length):
+    """A V of depth d over length L and a rim of radius R: the lowest the wheel gets at the vertex
+    (closed form) is d - (R - sqrt(R^2 - L^2/4)) above it when the wheel rests on the V's two edges
+    (R sin theta > L/2, tan theta = 2 d / L), else R / cos(theta) - R (tangent to both flanks)."""
+    R = 0.46
+    x, z = np.array([-length / 2, 0.0, length / 2]), np.array([0.0, -depth, 0.0])
+    xg, zg, c = wheel_reach(x, z, R, step=length / 4000)
+    theta = np.arctan(2 * depth / length)
+    closed = (depth - (R - np.sqrt(R**2 - length**2 / 4)) if R * np.sin(theta) > length / 2
+              else R / np.cos(theta) - R)
+    assert np.max(c - zg) == pytest.approx(closed, rel=0.02)
+    assert np.all(c >= zg - 1e-12)                            # the wheel never goes below the rail head
+
+
+def test_a_defect_sharper_than_the_wheel_is_flagged():
+    """10 mm deep over 20 mm: the wheel bridges it, and the run says so; the usual 2 mm over 2 m
+    joint (the P2 case) is not flagged."""
+    sharp = {"excitation.joint_depth": 0.01, "excitation.joint_length": 0.02, "excitation.joint_position": 40.0}
+    usual = {"excitation.joint_depth": 2e-3, "excitation.joint_length": 2.0, "excitation.joint_position": 40.0}
+    kw = {**SMOOTH, "settings.line_length": 60.0}
+    flagged = [w for w in railviz.simulate("aln668", 100, **kw, **sharp).warnings if "sharper than the wheel" in w]
+    assert len(flagged) == 1 and "dipped joint" in flagged[0] and "10 mm deep" in flagged[0], flagged
+    assert not [w for w in railviz.simulate("aln668", 100, **kw, **usual).warnings if "sharper than the wheel" in w]
+    assert bridged(Excitation(pieces=[("rail defect", np.array([-0.05, 0.0, 0.05]), np.array([0.0, -0.01, 0.0]),
+                                       0.1)]), 0.46)

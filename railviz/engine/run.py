@@ -15,6 +15,7 @@ from railviz.engine.cost import Cost, Limits, estimate_run
 from railviz.engine.integrate import integrate_many, prepare
 from railviz.engine.metrics import annex_sleeper_position, delta_dyn, z_sl
 from railviz.errors import SimulationError
+from railviz.model.excitation import bridged
 from railviz.model.vehicle import start_positions
 
 MIN_STEPS_PER_WAVELENGTH = 10
@@ -139,6 +140,16 @@ def curvature_warning(sc: Scenario) -> str | None:
                 f"use a longer wavelength or a smaller amplitude (a < {lam ** 2 / (4 * math.pi ** 2) * wheel:.2g} m "
                 f"at this wavelength)")
     return None
+
+
+def bridging_warnings(sc: Scenario, excitation) -> list[str]:
+    """Messages for the short profile components a wheel cannot follow (see
+    :func:`railviz.model.excitation.bridged`)."""
+    radius = sc.vehicle["wheel_radius"]
+    return [f"{name} sharper than the wheel can follow: a wheel of radius {radius:g} m resting on it stays up to "
+            f"{gap * 1e3:.3g} mm above its {depth * 1e3:.3g} mm deep profile (a real wheel bridges it; point-contact "
+            f"forces exaggerate it): use a longer or shallower defect"
+            for name, gap, depth in bridged(excitation, radius)]
 
 
 def with_train(sc: Scenario) -> Scenario:
@@ -284,9 +295,10 @@ def simulate_many(scenario, speeds_kmh, *, record_sleepers=(), max_steps=None, m
     p = prepare(sc)
     vm, track = p.vehicle, p.track
     msgs = [[] for _ in Vs]
+    geometry = [curvature_warning(sc), *bridging_warnings(sc, p.excitation)]     # whatever the speed
     for m, V in zip(msgs, Vs):
         le = float(np.median(track.elem_len))
-        for w in (*excitation_warnings(sc, p.excitation, V, le), curvature_warning(sc)):
+        for w in (*excitation_warnings(sc, p.excitation, V, le), *geometry):
             if w:
                 m.append(w)
                 warnings.warn(w, RailvizWarning, stacklevel=3)

@@ -96,6 +96,52 @@ class Excitation:
         return x0, dx, vals
 
 
+def wheel_reach(x, z, radius: float, step: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(xg, zg, c) on a uniform grid xg [m]: the piecewise-linear profile (x, z) [m] (0 outside it)
+    and the lowest height a wheel of ``radius`` rolling over it reaches at each xg: the
+    morphological closing of the profile by the wheel's rim.  With the rim's offset
+    d(u) = R - sqrt(R^2 - u^2), the wheel with its lowest point at v rests at
+    w(v) = max_u z(v + u) - d(u), and its rim is at w(v) + d(x - v) over x; c(x) = min_v of that.
+    c = z where the wheel touches the profile; c > z in a dip it bridges (a kink sharper than
+    the rim, a dip shorter than it)."""
+    x, z = np.asarray(x, float), np.asarray(z, float)
+    depth = float(np.ptp(np.append(z, 0.0)))
+    h = step or float(np.clip(np.min(np.diff(x)) / 32 if x.size > 1 else 1e-3, 1e-5, 2e-3))
+    reach = math.sqrt(max(2 * radius * depth - depth**2, 0.0)) + h      # beyond it the rim is above every point
+    n_u = min(int(reach / h) + 1, 4000)
+    drop = radius - np.sqrt(np.maximum(radius**2 - (np.arange(-n_u, n_u + 1) * h) ** 2, 0.0))
+    xg = np.arange(x[0] - 2 * reach, x[-1] + 2 * reach + h, h)
+    zg = np.interp(xg, x, z, left=0.0, right=0.0)
+
+    def sweep(a, pad, pick, sign):
+        padded = np.concatenate([np.full(n_u, pad), a, np.full(n_u, pad)])
+        out = np.full(a.size, -sign * np.inf)
+        for k in range(drop.size):
+            out = pick(out, padded[k:k + a.size] - sign * drop[k])
+        return out
+    w = sweep(zg, 0.0, np.maximum, 1.0)                  # the wheel's lowest point at each position
+    c = sweep(w, 0.0, np.minimum, -1.0)                  # the lowest its rim reaches at each point
+    return xg, zg, c
+
+
+def bridged(exc: Excitation, radius: float) -> list[tuple[str, float, float]]:
+    """(name, gap [m], depth [m]) of each short profile component (joint, defect, measured profile)
+    that a wheel of ``radius`` cannot follow: somewhere the wheel stays above the profile
+    (:func:`wheel_reach`) by more than 10 % of the component's depth (and 10 micrometres); point
+    contact then exaggerates the forces it gives.  Long components (the random irregularity)
+    are left out."""
+    out = []
+    for name, px, pz, _lam in exc.pieces:
+        if name.startswith("random") or px.size > 20_000:
+            continue
+        _xg, zg, c = wheel_reach(px, pz, radius)
+        gap = float(np.max(c - zg))
+        depth = float(np.ptp(np.append(pz, 0.0)))
+        if gap > max(0.1 * depth, 1e-5):
+            out.append((name, gap, depth))
+    return out
+
+
 def flat_drop(s, length: float, radius: float) -> np.ndarray:
     """Drop [m] of the centre of a wheel of ``radius`` with a flat of chord ``length`` at travel
     ``s`` [m] from the flat's first contact centre; recurring every 2 pi radius of travel."""
