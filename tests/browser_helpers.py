@@ -7,7 +7,6 @@ from __future__ import annotations
 import http.client
 import os
 import re
-import signal
 import socket
 import subprocess
 import sys
@@ -57,9 +56,7 @@ class Server:
     paper's default run and its receptance) before it answers; warm=False: that happens on the
     first page (a cold start)."""
 
-    def __init__(self, cache_dir, log_path, env=None, warm=False, detach=False):
-        """detach=True: in a session of its own, so that it outlives this process (another process
-        stops it: :meth:`attach`, :meth:`stop`)."""
+    def __init__(self, cache_dir, log_path, env=None, warm=False):
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}/app"
         self.log_path = Path(log_path)
@@ -68,31 +65,7 @@ class Server:
         with open(self.log_path, "w") as log:      # a file, not a pipe: a full pipe would block the server
             self.proc = subprocess.Popen([sys.executable, "-m", "panel", "serve", "app.py", "--port",
                                           str(self.port), "--address", "127.0.0.1", *(["--warm"] if warm else [])],
-                                         cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                         start_new_session=detach)
-        self.pid = self.proc.pid
-
-    def info(self) -> dict:
-        """What another process needs to use (and stop) this server: :meth:`attach`."""
-        return {"port": self.port, "pid": self.pid, "log_path": str(self.log_path), "t_start": self.t_start}
-
-    @classmethod
-    def attach(cls, port: int, pid: int, log_path: str, t_start: float) -> Server:
-        """A server another process started (see :meth:`info`)."""
-        self = cls.__new__(cls)
-        self.port, self.pid, self.log_path, self.t_start = port, pid, Path(log_path), t_start
-        self.url = f"http://127.0.0.1:{port}/app"
-        self.proc = None
-        return self
-
-    def running(self) -> bool:
-        if self.proc is not None:
-            return self.proc.poll() is None
-        try:                                      # alive and not a zombie
-            with open(f"/proc/{self.pid}/stat") as fh:
-                return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
-        except OSError:
-            return False
+                                         cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
 
     def answers(self) -> bool:
         """True once the server answers HTTP.  The root redirects to the app; the redirect is not
@@ -110,7 +83,7 @@ class Server:
         """Block until the server answers; its start-up time [s].  RuntimeError with its output if
         it exits or does not answer within ``timeout`` s."""
         while not self.answers():
-            if not self.running() or time.time() - self.t_start > timeout:
+            if self.proc.poll() is not None or time.time() - self.t_start > timeout:
                 self.stop()
                 raise RuntimeError(f"panel serve did not start: {self.log_path.read_text()[-2000:]}")
             time.sleep(0.2)
@@ -121,20 +94,11 @@ class Server:
         the default pages of both vehicles, their receptances and sweeps are computed)."""
         t0 = time.time()
         while WARM_DONE not in self.log_path.read_text(errors="replace"):
-            if not self.running() or time.time() - t0 > timeout:
+            if self.proc.poll() is not None or time.time() - t0 > timeout:
                 raise RuntimeError(f"the server's warm-up did not finish: {self.log_path.read_text()[-2000:]}")
             time.sleep(0.2)
 
     def stop(self) -> None:
-        if self.proc is None:                     # started by another process: signal it, wait for it to go
-            for sig, wait_s in ((signal.SIGTERM, 10.0), (signal.SIGKILL, 5.0)):
-                if not self.running():
-                    return
-                os.kill(self.pid, sig)
-                t0 = time.time()
-                while self.running() and time.time() - t0 < wait_s:
-                    time.sleep(0.05)
-            return
         if self.proc.poll() is None:
             self.proc.terminate()
             try:

@@ -9,12 +9,11 @@ work in other processes started early.
 * ``smoke``: one end-to-end ``python -m railviz ...`` run per command (tests/test_cli.py), and
   ``server`` / ``browser``: the dashboard under ``panel serve --warm`` and headless chromium
   (tests/test_browser.py).  The smoke runs and the server start together (``_background``).
-* The suite runs in two xdist workers (pyproject.toml); both run browser tests, against one
-  server; see :func:`pytest_collection_modifyitems` and :func:`_dashboard`.
+* The suite runs in two xdist workers (pyproject.toml): one runs the tests that drive other
+  processes, the other the rest; see :func:`pytest_collection_modifyitems`.
 """
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import shutil
@@ -45,15 +44,15 @@ def _uses_processes(item) -> bool:
 
 
 def pytest_collection_modifyitems(config, items):
-    """With xdist (``--dist loadgroup``): the smoke runs form one group (their processes are started
-    together, once), the tests that use the SHARED results another (computed once, in one worker);
-    the browser tests go to both workers, which share one dashboard server (:func:`_dashboard`).
-    The tests that drive other processes run last in each worker (what they need starts in the
-    background when the session begins)."""
+    """With xdist (``--dist loadgroup``): the tests that drive other processes (the smoke runs, then
+    the browser) form one group, those that use the SHARED results another, so that each is
+    computed once, in one worker, while the other worker drives the server and the browser.
+    Without xdist: the smoke and browser tests run last (what they need starts in the background
+    when the session begins)."""
     for item in items:
-        if item.get_closest_marker("smoke") is not None:
-            item.add_marker(pytest.mark.xdist_group("smoke"))
-        elif SHARED & set(item.fixturenames) and item.get_closest_marker("browser") is None:
+        if _uses_processes(item):
+            item.add_marker(pytest.mark.xdist_group("processes"))
+        elif SHARED & set(item.fixturenames):
             item.add_marker(pytest.mark.xdist_group("shared"))
     items.sort(key=lambda item: (_uses_processes(item), item.get_closest_marker("browser") is not None))
 
@@ -259,81 +258,38 @@ class Started:
     """Work started in other processes (see :func:`_background`)."""
 
     def __init__(self):
+        self.server: Server | None = None
         self.smoke: dict = {}
 
 
 @pytest.fixture(scope="session")
 def _background(request, tmp_path_factory):
-    """The CLI smoke runs, all started at once in the background (they run while the in-process
-    tests use this process).  Without xdist this happens when the session begins
-    (:func:`_start_early`); with xdist on first use, in the worker that runs the "smoke" group."""
+    """Start what the selected tests need from other processes, all at once: the dashboard server
+    (``--warm``) and the CLI smoke runs.  Without xdist this happens when the session begins
+    (:func:`_start_early`), so it runs while the in-process tests use this process; with xdist on
+    the first use, in the worker that runs the "processes" group (the other worker runs the rest)."""
+    items = request.session.items
     _load_kernels()
     started = Started()
-    if any(i.get_closest_marker("smoke") for i in request.session.items):
+    if any(i.get_closest_marker("browser") for i in items) and skip_reason() is None:
+        folder = tmp_path_factory.mktemp("server")
+        started.server = Server(folder / "cache", folder / "server.log", warm=True,
+                                env={"RAILVIZ_SCENARIOS": str(hostile_scenarios(folder))})
+    if any(i.get_closest_marker("smoke") for i in items):
         tmp = tmp_path_factory.mktemp("smoke")
         for name, (argv, out) in smoke_commands(tmp).items():
             started.smoke[name] = (Process(argv, tmp, name), out)
     yield started
     for proc, _ in started.smoke.values():
         proc.stop()
-
-
-def _shared_tmp(config, tmp_path_factory) -> Path:
-    """A folder every process of this test run sees (xdist workers: their basetemp's parent)."""
-    base = tmp_path_factory.getbasetemp()
-    return base.parent if in_worker(config) else base
-
-
-@pytest.fixture(scope="session")
-def _dashboard(request, tmp_path_factory):
-    """The one dashboard server of the test run (``panel serve app.py --warm``), or None when no
-    browser test is selected or chromium is missing.  With xdist the first worker that gets here
-    starts it (under a file lock) and every worker uses it; it is stopped when the run ends
-    (:func:`pytest_unconfigure` of the controller), not when that worker is done.  Without xdist
-    it is started when the session begins and stopped at its end."""
-    if not any(i.get_closest_marker("browser") for i in request.session.items) or skip_reason() is not None:
-        yield None
-        return
-    folder = _shared_tmp(request.config, tmp_path_factory)
-    shared = in_worker(request.config)
-    with open(folder / "server.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        info = folder / SERVER_INFO
-        if info.exists():
-            server = Server.attach(**json.loads(info.read_text()))
-        else:
-            _load_kernels()                 # compiled (or loaded) here once, before the server's own
-            server = Server(folder / "cache", folder / "server.log", warm=True, detach=shared,
-                            env={"RAILVIZ_SCENARIOS": str(hostile_scenarios(folder))})
-            info.write_text(json.dumps(server.info()))
-    yield server
-    if not shared:
-        server.stop()
-
-
-SERVER_INFO = "dashboard-server.json"
-
-
-def pytest_unconfigure(config):
-    """The controller (or the only process) of an xdist run: stop the shared dashboard server."""
-    if in_worker(config) or not hasattr(config, "_tmp_path_factory"):
-        return
-    info = config._tmp_path_factory.getbasetemp() / SERVER_INFO
-    if info.exists():
-        Server.attach(**json.loads(info.read_text())).stop()
-        info.unlink()
+    if started.server is not None:
+        started.server.stop()
 
 
 @pytest.fixture(scope="session", autouse=True)
 def _start_early(request):
-    """Start the background work when the session begins: the smoke runs (without xdist, or in
-    the smoke group's worker they start on first use) and the dashboard server (every worker
-    asks: the first starts it, so it warms up while the other tests run)."""
-    items = request.session.items
-    if not in_worker(request.config) and any(i.get_closest_marker("smoke") for i in items):
+    if not in_worker(request.config) and any(_uses_processes(i) for i in request.session.items):
         request.getfixturevalue("_background")
-    if any(i.get_closest_marker("browser") for i in items):
-        request.getfixturevalue("_dashboard")
 
 
 class SmokeRun:
@@ -359,16 +315,16 @@ def smoke(_background):
 
 # -- the browser ------------------------------------------------------------------------------------------
 @pytest.fixture(scope="session")
-def server(_dashboard):
+def server(_background):
     """URL of the dashboard served by ``panel serve app.py`` (with its own row cache)."""
-    if _dashboard is None:
+    if _background.server is None:
         pytest.skip(skip_reason() or "no server was started")
     try:
-        up = _dashboard.wait()
+        up = _background.server.wait()
     except RuntimeError as exc:
         pytest.fail(str(exc))
     print(f"\nserver up {up:.1f} s after it was started")
-    return _dashboard.url
+    return _background.server.url
 
 
 @pytest.fixture(scope="session")

@@ -23,9 +23,9 @@ READY_MS = 120_000          # a first page on a loaded machine may take long: wa
 
 
 @pytest.fixture(scope="module")
-def warm(dashboard_server, _dashboard):
+def warm(dashboard_server, _background):
     """The server after its warm-up (its log says so): the default sweep is computed."""
-    _dashboard.wait_warm()
+    _background.server.wait_warm()
     return dashboard_server
 
 
