@@ -356,3 +356,9 @@ def test_a_closed_pipe_behind_out_ends_quietly():
         raise BrokenPipeError(32, "Broken pipe")
     with pytest.raises(BrokenPipeError):                 # main() turns it into a quiet exit
         write_out(os.devnull, write)
+
+
+@pytest.mark.parametrize("values", ["abc", b"12", 3.0])
+def test_grid_values_that_are_not_a_list_are_named(values):
+    with pytest.raises(railviz.UserError, match=r"grid: values = .* is not allowed: must be a list of numbers"):
+        railviz.grid("aln668", [250], "track.pad_stiffness", values)

@@ -347,6 +347,8 @@ def grid(scenario, speeds, param_key: str, values, *, workers=None, cache=True, 
     t0 = time.perf_counter()
     limits = Limits.of(max_steps, max_memory_gb, max_speeds)
     base = _scenario(scenario, smooth, overrides)
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
+        raise UserError(f"grid: values = {values!r:.60} is not allowed: must be a list of numbers for {param_key}")
     values = list(values)
     if not values:
         raise UserError(f"grid: no values given for {param_key}")
