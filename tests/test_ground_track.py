@@ -170,3 +170,26 @@ def test_presets_load_with_their_sources():
     # E and vs are the same stiffness
     a = make_soil([dict(rho=2000, E=2 * 1.3 * 2000 * 150.0**2, nu=0.3, h="inf")]).half_space
     assert a["shear_wave_speed"] == pytest.approx(150.0)
+
+
+def test_a_scenario_lists_its_soil_layers(tmp_path):
+    """[[soil]] tables in the scenario are its layers (checked like a soil file's); not with compose.soil too."""
+    head = ('[compose]\ntrack = "tracks/table1.toml"\nvehicle = "vehicles/aln668.toml"\n'
+            'settings = "settings/paper.toml"\n')
+    layers = ('[[soil]]\nrho = 2000.0\nE = 30e6\nnu = 0.35\nh = 2.0\n'
+              '[[soil]]\nrho = 2000.0\nE = 75e6\nnu = 0.4\nh = inf\n')
+    sc_file = tmp_path / "two_layers.toml"
+    sc_file.write_text(head + layers)
+    sc = load_scenario(sc_file)
+    cli = ground("aln668", layers="rho=2000,E=30e6,nu=0.35,h=2; rho=2000,E=75e6,nu=0.4,h=inf", sleeper_passing=False)
+    res = ground(sc, sleeper_passing=False)
+    assert res.critical_speed_kmh == pytest.approx(cli.critical_speed_kmh, rel=1e-12)
+    assert [lay["shear_wave_speed"] for lay in res.soil.layers] == [lay["shear_wave_speed"] for lay in cli.soil.layers]
+    both = tmp_path / "both.toml"
+    both.write_text(head + 'soil = "soils/soft-clay.toml"\n' + layers)
+    with pytest.raises(ScenarioError, match="give the soil once"):
+        load_scenario(both)
+    bad = tmp_path / "bad_layers.toml"
+    bad.write_text(head + layers.replace("nu = 0.35", "nu = 0.5"))
+    with pytest.raises(ScenarioError, match="layer 1: poisson_ratio nu = 0.5 is not allowed"):
+        load_scenario(bad)

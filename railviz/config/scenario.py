@@ -3,7 +3,8 @@
 A scenario is named (``aln668`` -> ``scenarios/aln668.toml``) or given by path.  Its ``[compose]``
 table names a track, a vehicle and a settings file (relative to the scenario file or to the
 scenario folder); optional ``[track]``, ``[vehicle]`` and ``[settings]`` tables override single
-values.  ``[compose]`` may also name a soil file (``soil = "soils/soft-clay.toml"``, see
+values.  ``[compose]`` may also name a soil file (``soil = "soils/soft-clay.toml"``; or the
+scenario lists its layers itself, one ``[[soil]]`` table per layer, the last the half-space; see
 :mod:`railviz.config.ground`): the layered ground under the track, used by the ground-wave analysis
 (:func:`railviz.ground`) and nothing else (it is not part of :meth:`Scenario.to_dict`).  Every
 value is checked against the parameter objects in :mod:`railviz.params`: unknown or missing keys,
@@ -23,7 +24,7 @@ from pathlib import Path
 import param
 
 from railviz.config.facts import SMOOTH_RAIL
-from railviz.config.ground import load_soil
+from railviz.config.ground import load_soil, make_soil
 from railviz.config.params import OPTIONAL_SECTIONS, SECTIONS
 from railviz.config.paths import scenario_dir
 from railviz.errors import ScenarioError
@@ -255,7 +256,7 @@ def load_scenario(scenario: str | os.PathLike | Scenario) -> Scenario:
             raise ScenarioError(f"unknown scenario '{text}'; available: {', '.join(available_scenarios())} "
                                 f"(or give a path to a .toml file)")
     data = _read_toml(path)
-    allowed_top = {"description", "compose", *SECTIONS}
+    allowed_top = {"description", "compose", "soil", *SECTIONS}
     compose_keys = (*SECTIONS, "soil")
     for k in data:
         if k not in allowed_top:
@@ -287,10 +288,14 @@ def load_scenario(scenario: str | os.PathLike | Scenario) -> Scenario:
         if k not in compose_keys:
             raise ScenarioError(f"{path}: unknown key 'compose.{k}'; allowed: {', '.join(compose_keys)}")
     soil = None
+    if "soil" in compose and "soil" in data:
+        raise ScenarioError(f"{path}: give the soil once: compose.soil (a file) or [[soil]] tables (its layers)")
     if "soil" in compose:
         comp = _find_component(str(compose["soil"]), path.parent)
         sources["soil"] = str(comp)
         soil = load_soil(comp)
+    elif "soil" in data:                     # the layers written in the scenario: [[soil]], one table per layer
+        soil = make_soil(data["soil"], f"{path.stem} soil", str(path), path=str(path))
     sections["vehicle"].setdefault("label", path.stem)
     pf = sections["excitation"]["profile_file"]
     if pf and not Path(pf).is_absolute() and (path.parent / pf).exists():
