@@ -303,3 +303,34 @@ def test_a_defect_sharper_than_the_wheel_is_flagged():
     assert not [w for w in railviz.simulate("aln668", 100, **kw, **usual).warnings if "sharper than the wheel" in w]
     assert bridged(Excitation(pieces=[("rail defect", np.array([-0.05, 0.0, 0.05]), np.array([0.0, -0.01, 0.0]),
                                        0.1)]), 0.46)
+
+
+def test_per_sleeper_values_equal_a_zone_over_the_same_sleepers(tmp_path):
+    """zone.ballast_stiffness_sleepers = 'i:0.3 ...' over sleepers 40-44 gives the run of a zone
+    covering exactly those sleepers (an independent route: by x, without a list); a static point
+    load over the softened sleepers deflects the rail more (direct static solve).  The same list
+    in a TOML file is accepted; bad items and missing sleepers are one-line errors."""
+    from railviz.model.track import assemble_track
+    sc = load_scenario("aln668")
+    sx = prepare(sc).track.sleeper_x
+    ids = range(40, 45)
+    listed = {"zone.ballast_stiffness_sleepers": " ".join(f"{i}:0.3" for i in ids)}
+    pitch = sx[1] - sx[0]
+    zone = {"zone.start": sx[40] - pitch / 2, "zone.end": sx[44] + pitch / 2, "zone.ballast_stiffness_factor": 0.3}
+    a = railviz.simulate("aln668", 200, **SMOOTH, **listed)
+    b = railviz.simulate("aln668", 200, **SMOOTH, **zone)
+    np.testing.assert_allclose(a.contact_force, b.contact_force, rtol=1e-9, atol=0)   # k 0.3 vs k (1 + (0.3 - 1))
+    soft = assemble_track(sc.track, sc.settings, zone={**sc.zone, "ballast_stiffness_sleepers": listed[
+        "zone.ballast_stiffness_sleepers"]})
+    plain = assemble_track(sc.track, sc.settings)
+    assert _static_rail_deflection(soft, sx[42]) > 1.05 * _static_rail_deflection(plain, sx[42])
+    f = tmp_path / "voided.toml"
+    f.write_text('[compose]\ntrack = "tracks/table1.toml"\nvehicle = "vehicles/aln668.toml"\n'
+                 'settings = "settings/paper.toml"\n[zone]\nballast_stiffness_sleepers = "40:0.3 41:0.3"\n')
+    assert load_scenario(f).zone["ballast_stiffness_sleepers"] == "40:0.3 41:0.3"
+    for bad, needle in (("40:0.001", "the factor must be from 0.01 to 100"), ("1.5:2", "whole number >= 0"),
+                        ("4:2 4:3", "given twice"), ("x", "must be i:f")):
+        with pytest.raises(UserError, match=needle):
+            railviz.simulate("aln668", 200, **SMOOTH, **{"zone.pad_stiffness_sleepers": bad})
+    with pytest.raises(UserError, match=r"sleeper 5000 does not exist \(this line has sleepers 0\.\."):
+        railviz.simulate("aln668", 200, **SMOOTH, **{"zone.pad_stiffness_sleepers": "5000:2"})

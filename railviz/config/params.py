@@ -143,6 +143,9 @@ Zone = type("Zone", (param.Parameterized,), {
     "transition_length": _num(0.0, 0.0, 500.0, "m", "Zone: length of the linear transition on each side",
                               inclusive=(True, True)),
     **{f"{k}_factor": _num(1.0, 0.01, 100.0, "-", f"Zone: {k.replace('_', ' ')} / track.{k}") for k in ZONE_FACTORS},
+    **{f"{k}_sleepers": param.String("", doc=f"Per sleeper: 'i:f i:f ...' multiplies track.{k} of sleeper i "
+                                         f"(0-based, as record_sleepers) by f (0.01 to 100), on top of the zone")
+       for k in ZONE_FACTORS},
 })
 
 

@@ -97,9 +97,12 @@ def check_value(section: str, key: str, value, where: str = ""):
     if isinstance(p, param.String):
         if not isinstance(value, str):
             raise ScenarioError(f"{prefix}{section}.{key} = {value!r} is not allowed: must be a string")
-        if (section, key) == ("excitation", "defect_points"):
+        parse = {("excitation", "defect_points"): parse_points}.get((section, key))
+        if section == "zone" and key.endswith("_sleepers"):
+            parse = parse_sleeper_factors
+        if parse is not None:
             try:
-                parse_points(value)
+                parse(value)
             except ValueError as exc:
                 raise ScenarioError(f"{prefix}{section}.{key} = {value!r} is not allowed: {exc}") from None
         return value
@@ -135,6 +138,26 @@ def parse_points(text: str) -> list[tuple[float, float]]:
     if any(b[0] <= a[0] for a, b in zip(pts, pts[1:])):
         raise ValueError("x must be strictly increasing")
     return pts
+
+
+def parse_sleeper_factors(text: str) -> dict[int, float]:
+    """'i:f i:f ...' (spaces, commas or semicolons between) -> {sleeper index: factor}; '' -> {}.
+    Raises ValueError saying what is wrong: i a whole number >= 0 given once, f from 0.01 to 100."""
+    out: dict[int, float] = {}
+    for it in text.replace(",", " ").replace(";", " ").split():
+        try:
+            i_text, f_text = it.split(":")
+            i, f = float(i_text), float(f_text)
+        except ValueError:
+            raise ValueError(f"item {it!r} must be i:f (a sleeper index and a factor)") from None
+        if not (i.is_integer() and i >= 0):
+            raise ValueError(f"item {it!r}: the sleeper index must be a whole number >= 0")
+        if not 0.01 <= f <= 100.0:
+            raise ValueError(f"item {it!r}: the factor must be from 0.01 to 100")
+        if int(i) in out:
+            raise ValueError(f"item {it!r}: sleeper {int(i)} is given twice")
+        out[int(i)] = f
+    return out
 
 
 def section_defaults(section: str) -> dict:

@@ -20,6 +20,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from railviz.config.params import ZONE_FACTORS
+from railviz.config.scenario import parse_sleeper_factors
 from railviz.errors import SimulationError
 from railviz.model.layout import rail_nodes, sleeper_layout  # noqa: F401 - re-exported
 from railviz.model.timoshenko import element_mass, element_stiffness, rail_properties, shear_parameter
@@ -144,12 +145,22 @@ def sleeper_values(track: dict, sleeper_x, zone: dict | None) -> dict:
     """Per-sleeper support values (arrays) of :data:`ZONE_KEYS`: the track's, times the zone's
     factors where the zone (and its transitions) lie; one-line error below the support bound."""
     w = zone_weight(sleeper_x, zone) if zone else np.zeros(len(sleeper_x))
+    n = len(sleeper_x)
     out = {}
     for k in ZONE_KEYS:
         f = zone.get(f"{k}_factor", 1.0) if zone else 1.0
         out[k] = track[k] * (1.0 + (f - 1.0) * w)
+        key = f"zone.{k}_factor = {f:g}"
+        listed = parse_sleeper_factors(zone.get(f"{k}_sleepers", "")) if zone else {}
+        for i, g in listed.items():
+            if i >= n:
+                raise SimulationError(f"zone.{k}_sleepers: sleeper {i} does not exist (this line has sleepers "
+                                      f"0..{n - 1})")
+            out[k][i] *= g
+        if listed:
+            key += f" with zone.{k}_sleepers"
         if k.endswith("stiffness") and out[k].min() < MIN_SUPPORT_STIFFNESS:
-            raise SimulationError(f"zone.{k}_factor = {f:g} is not allowed: it makes {k} {out[k].min():.3g} N/m, "
+            raise SimulationError(f"{key} is not allowed: it makes {k} {out[k].min():.3g} N/m, "
                                   f"below {MIN_SUPPORT_STIFFNESS:g} N/m")
     return out
 
