@@ -15,7 +15,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = "/usr/bin/chromium"
-WARM_DONE = "railviz: warm-up done"    # the server's log line (railviz.dashboard.app.WARM_DONE)
+WARM_DONE = "railviz: warm-up done"    # the server's log lines (railviz.dashboard.app.WARM_DONE, WARM_READY)
+WARM_READY = "railviz: warm-up: ready:"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
 # text of a Panel pane whose host element has the CSS class ``cls`` (content lives in a shadow root)
 SHADOW_TEXT = """(cls) => {
@@ -89,11 +90,12 @@ class Server:
             time.sleep(0.2)
         return time.time() - self.t_start
 
-    def wait_warm(self, timeout: float = 300.0) -> None:
-        """Block until the server's log says its warm-up is done (railviz.dashboard.app.WARM_DONE:
-        the default pages of both vehicles, their receptances and sweeps are computed)."""
+    def wait_warm(self, step: str | None = None, timeout: float = 300.0) -> None:
+        """Block until the server's log says its warm-up is done (railviz.dashboard.app.WARM_DONE),
+        or with ``step`` (e.g. "aln668 sweep") that this step of it is (WARM_READY)."""
+        line = WARM_DONE if step is None else f"{WARM_READY} {step} "
         t0 = time.time()
-        while WARM_DONE not in self.log_path.read_text(errors="replace"):
+        while line not in self.log_path.read_text(errors="replace"):
             if self.proc.poll() is not None or time.time() - t0 > timeout:
                 raise RuntimeError(f"the server's warm-up did not finish: {self.log_path.read_text()[-2000:]}")
             time.sleep(0.2)
@@ -102,7 +104,7 @@ class Server:
         if self.proc.poll() is None:
             self.proc.terminate()
             try:
-                self.proc.wait(10)
+                self.proc.wait(3)          # idle, it exits in about 1 s; busy with a run, it need not finish
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()

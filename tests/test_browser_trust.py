@@ -24,8 +24,8 @@ READY_MS = 120_000          # a first page on a loaded machine may take long: wa
 
 @pytest.fixture(scope="module")
 def warm(dashboard_server, _background):
-    """The server after its warm-up (its log says so): the default sweep is computed."""
-    _background.server.wait_warm()
+    """The server once its warm-up has computed the default (ALN668) sweep (its log says so)."""
+    _background.server.wait_warm("aln668 sweep")
     return dashboard_server
 
 

@@ -339,7 +339,7 @@ def test_dominant_mode_is_wheel_3_on_the_rail_under_it(receptances):
 def test_the_warm_up_says_when_it_is_done(monkeypatch, caplog):
     """The server's log line that the browser tests wait for comes after every warm-up step."""
     pytest.importorskip("panel")
-    from browser_helpers import WARM_DONE
+    from browser_helpers import WARM_DONE, WARM_READY
 
     from railviz.dashboard import app
 
@@ -359,6 +359,8 @@ def test_the_warm_up_says_when_it_is_done(monkeypatch, caplog):
     monkeypatch.setattr(app, "sweep_request", lambda st: (st,))
     with caplog.at_level("WARNING", logger="railviz.dashboard"):
         app._warm()
-    assert WARM_DONE == app.WARM_DONE
+    assert (WARM_DONE, WARM_READY) == (app.WARM_DONE, app.WARM_READY)
     assert len(steps) == 4 * len(app.WARM_VEHICLES)              # run, 2 receptances, sweep per vehicle
-    assert [r.getMessage().startswith(WARM_DONE) for r in caplog.records] == [True]
+    msgs = [r.getMessage() for r in caplog.records]
+    assert len(msgs) == 4 * len(app.WARM_VEHICLES) + 1 and msgs[-1].startswith(WARM_DONE)
+    assert any(m.startswith(f"{WARM_READY} aln668 sweep ") for m in msgs[:-1])

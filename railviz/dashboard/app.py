@@ -119,21 +119,26 @@ def _warm():
     for vehicle in [v for v in WARM_VEHICLES if v in vehicle_choices().values()]:
         inputs = dict(base.inputs(), vehicle=vehicle)
         settings = dict(base.settings(), vehicle=vehicle)
-        first.append(lambda i=inputs: RUNS.run(SessionModel.scenario_for(i), i["speed_kmh"], pin=True))
-        first.append(lambda i=inputs: receptance_job(SessionModel.scenario_for(i), "midspan", pin=True).future.result())
-        later.append(lambda st=settings: sweep_job(*sweep_request(st), pin=True).future.result())
-        later.append(lambda i=inputs: receptance_job(SessionModel.scenario_for(i), "on-sleeper",
-                                                     pin=True).future.result())
+        first.append((f"{vehicle} run", lambda i=inputs: RUNS.run(SessionModel.scenario_for(i), i["speed_kmh"],
+                                                                  pin=True)))
+        first.append((f"{vehicle} receptance", lambda i=inputs: receptance_job(
+            SessionModel.scenario_for(i), "midspan", pin=True).future.result()))
+        later.append((f"{vehicle} sweep", lambda st=settings: sweep_job(*sweep_request(st), pin=True).future.result()))
+        later.append((f"{vehicle} on-sleeper receptance", lambda i=inputs: receptance_job(
+            SessionModel.scenario_for(i), "on-sleeper", pin=True).future.result()))
     t0 = time.perf_counter()
-    for step in first + later:
+    for label, step in first + later:
         try:
             step()
         except Exception:  # noqa: BLE001 - warming is best effort; sessions report their own errors
             LOG.exception("railviz: a warm-up step failed")
+        else:
+            LOG.warning("%s %s after %.1f s", WARM_READY, label, time.perf_counter() - t0)
     LOG.warning("%s in %.1f s: the default pages of %d vehicles are ready", WARM_DONE, time.perf_counter() - t0,
                 len(first) // 2)
 
 
+WARM_READY = "railviz: warm-up: ready:"  # the server's log line after each warm-up step ("... aln668 sweep ...")
 WARM_DONE = "railviz: warm-up done"      # the server's log line once the warm-up is over
 
 
