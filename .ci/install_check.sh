@@ -32,7 +32,10 @@ python -m railviz serve -- --port "$port" --address 127.0.0.1 > serve.log 2>&1 &
 srv=$!
 for _ in $(seq 1 120); do
   if python -c "import urllib.request, sys; urllib.request.urlopen('http://127.0.0.1:$port/app', timeout=30)" 2>/dev/null; then
-    echo "install_check: railviz serve answers http://127.0.0.1:$port/app"; exit 0
+    echo "install_check: railviz serve answers http://127.0.0.1:$port/app"
+    kill "$srv"                                   # stopping railviz serve stops the server: none is left
+    for _ in $(seq 1 20); do pgrep -f -- "--port $port" > /dev/null || exit 0; sleep 0.5; done
+    echo "install_check: a server is left after railviz serve was stopped"; exit 1
   fi
   sleep 1
 done

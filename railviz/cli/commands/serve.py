@@ -1,7 +1,7 @@
 """``railviz serve``: the dashboard of the installed package (``panel serve`` on its page)."""
 from __future__ import annotations
 
-import subprocess
+import os
 import sys
 from pathlib import Path
 
@@ -16,8 +16,10 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    """Become ``panel serve`` (exec, not a child process): a signal to ``railviz serve`` reaches the
+    server itself, and stopping it leaves no server behind."""
     cmd = [sys.executable, "-m", "panel", "serve", str(PAGE), "--warm", *args.panel_args]
-    try:
-        return subprocess.call(cmd)
-    except KeyboardInterrupt:
-        return 0
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execv(sys.executable, cmd)
+    return 0            # not reached
