@@ -97,9 +97,8 @@ def check_value(section: str, key: str, value, where: str = ""):
     if isinstance(p, param.String):
         if not isinstance(value, str):
             raise ScenarioError(f"{prefix}{section}.{key} = {value!r} is not allowed: must be a string")
-        parse = {("excitation", "defect_points"): parse_points}.get((section, key))
-        if section == "zone" and key.endswith("_sleepers"):
-            parse = parse_sleeper_factors
+        parse = (parse_points if (section, key) == ("excitation", "defect_points")
+                 else parse_sleeper_factors if section == "zone" and key.endswith("_sleepers") else None)
         if parse is not None:
             try:
                 parse(value)

@@ -96,6 +96,9 @@ class Excitation:
         return x0, dx, vals
 
 
+MAX_REACH_WORK = 2e7     # grid points x rim offsets of one wheel_reach (about 0.1 s)
+
+
 def wheel_reach(x, z, radius: float, step: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(xg, zg, c) on a uniform grid xg [m]: the piecewise-linear profile (x, z) [m] (0 outside it)
     and the lowest height a wheel of ``radius`` rolling over it reaches at each xg: the
@@ -106,21 +109,28 @@ def wheel_reach(x, z, radius: float, step: float | None = None) -> tuple[np.ndar
     the rim, a dip shorter than it)."""
     x, z = np.asarray(x, float), np.asarray(z, float)
     depth = float(np.ptp(np.append(z, 0.0)))
-    h = step or float(np.clip(np.min(np.diff(x)) / 32 if x.size > 1 else 1e-3, 1e-5, 2e-3))
-    reach = math.sqrt(max(2 * radius * depth - depth**2, 0.0)) + h      # beyond it the rim is above every point
-    n_u = min(int(reach / h) + 1, 4000)
+    rim = math.sqrt(max(2 * radius * depth - depth**2, 0.0))         # beyond it the rim is above every point
+    if step is None:
+        h = float(np.clip(np.min(np.diff(x)) / 32 if x.size > 1 else 1e-3, 1e-5, 2e-3))
+        # bounded work: at most MAX_REACH_WORK grid points x rim offsets (a long profile gets a coarser grid)
+        h = max(h, math.sqrt((x[-1] - x[0] + 4 * rim) * 2 * rim / MAX_REACH_WORK))
+    else:
+        h = step
+    reach = rim + h
+    n_u = int(reach / h) + 1
     drop = radius - np.sqrt(np.maximum(radius**2 - (np.arange(-n_u, n_u + 1) * h) ** 2, 0.0))
     xg = np.arange(x[0] - 2 * reach, x[-1] + 2 * reach + h, h)
     zg = np.interp(xg, x, z, left=0.0, right=0.0)
 
-    def sweep(a, pad, pick, sign):
-        padded = np.concatenate([np.full(n_u, pad), a, np.full(n_u, pad)])
+    def slide(a, pick, sign):
+        """pick over the rim offsets u of a(x + u) - sign d(u) (0 beyond the grid)."""
+        padded = np.concatenate([np.zeros(n_u), a, np.zeros(n_u)])
         out = np.full(a.size, -sign * np.inf)
         for k in range(drop.size):
             out = pick(out, padded[k:k + a.size] - sign * drop[k])
         return out
-    w = sweep(zg, 0.0, np.maximum, 1.0)                  # the wheel's lowest point at each position
-    c = sweep(w, 0.0, np.minimum, -1.0)                  # the lowest its rim reaches at each point
+    w = slide(zg, np.maximum, 1.0)                     # the wheel's lowest point at each position
+    c = slide(w, np.minimum, -1.0)                     # the lowest its rim reaches at each point
     return xg, zg, c
 
 

@@ -150,7 +150,7 @@ def sleeper_values(track: dict, sleeper_x, zone: dict | None) -> dict:
     for k in ZONE_KEYS:
         f = zone.get(f"{k}_factor", 1.0) if zone else 1.0
         out[k] = track[k] * (1.0 + (f - 1.0) * w)
-        key = f"zone.{k}_factor = {f:g}"
+        what = f"zone.{k}_factor = {f:g}"
         listed = parse_sleeper_factors(zone.get(f"{k}_sleepers", "")) if zone else {}
         for i, g in listed.items():
             if i >= n:
@@ -158,9 +158,9 @@ def sleeper_values(track: dict, sleeper_x, zone: dict | None) -> dict:
                                       f"0..{n - 1})")
             out[k][i] *= g
         if listed:
-            key += f" with zone.{k}_sleepers"
+            what += f" with zone.{k}_sleepers"
         if k.endswith("stiffness") and out[k].min() < MIN_SUPPORT_STIFFNESS:
-            raise SimulationError(f"{key} is not allowed: it makes {k} {out[k].min():.3g} N/m, "
+            raise SimulationError(f"{what} is not allowed: it makes {k} {out[k].min():.3g} N/m, "
                                   f"below {MIN_SUPPORT_STIFFNESS:g} N/m")
     return out
 
