@@ -26,7 +26,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 SHOTS = ROOT / "docs" / "screenshots"
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
-from browser_helpers import ARGS, CHROMIUM, SHADOW_TEXT, Server, wait_warm  # noqa: E402
+from browser_helpers import ARGS, CHROMIUM, SHADOW_TEXT, Server  # noqa: E402
 
 NUMBERS = "() => { const f = " + SHADOW_TEXT + "; const t = f('rv-delta'); return t && /\\d\\.\\d{3}/.test(t); }"
 
@@ -54,7 +54,7 @@ def main(argv=None):
         server.wait()
         with sync_playwright() as p:
             b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-            wait_warm(b, url)
+            server.wait_warm()                 # every warm-up step: both vehicles, as a class would meet it
             print(f"server up and warm after {time.time() - t0:.1f} s")
             answers, shown, whole = [], [], []
             for k in range(max(1, args.pages)):

@@ -125,14 +125,6 @@ def render_failure(errors) -> str | None:
     return next((e for e in errors if "Error rendering" in e or "is not defined" in e), None)
 
 
-def wait_warm(browser, url, timeout_ms=300_000) -> None:
-    """Block until the server's warm-up is done: a fresh page at ``url`` shows the default sweep."""
-    pg = browser.new_page()
-    pg.goto(url)
-    pg.get_by_text("V_c from z_sl:", exact=False).first.wait_for(timeout=timeout_ms)
-    pg.close()
-
-
 def text(pg, cls) -> str:
     return pg.evaluate(SHADOW_TEXT, cls) or ""
 

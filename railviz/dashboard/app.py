@@ -289,7 +289,7 @@ class Dashboard(pn.viewable.Viewer):
                 if view is not None:
                     getattr(view, pane).param.trigger("object")
 
-    # -- the views, built one per tick when served (the page request is answered first) ---------
+    # -- the views, built once the browser has loaded the page (its request is answered first) ---
     def _build(self, name: str):
         if name == "passage":
             self.passage.build_figures()
@@ -313,12 +313,14 @@ class Dashboard(pn.viewable.Viewer):
             self._build_started = True
             # (not under a hold or a frozen document: views built under one got the CDN's addresses
             # for their stylesheets, which fail offline)
-            while not self.built and self._build_next(chain=False):
+            while not self.built and self._build_next():
                 pass
             self._after_build()
             runtime.keep_built_objects()
 
-    def _build_next(self, chain: bool = True) -> bool:
+    def _build_next(self) -> bool:
+        """Build the next view not yet built (one that fails is logged and left out); False once
+        none is left."""
         todo = [n for n, _c, _k in VIEWS if not self._is_built(n) and n not in self._failed]
         if todo:
             try:
@@ -327,8 +329,6 @@ class Dashboard(pn.viewable.Viewer):
             except Exception:  # noqa: BLE001 - one view failing must not keep the others off the page
                 LOG.exception("railviz: building the %s view failed", todo[0])
                 self._failed.add(todo[0])
-            if len(todo) > 1 and chain:
-                self._doc.add_next_tick_callback(self._build_next)
         return bool(todo)
 
     def _is_built(self, name: str) -> bool:
