@@ -1,9 +1,12 @@
-"""Nonlinear Hertz contact for up to a few wheels, solved implicitly at each step.
+"""Nonlinear Hertz contact for up to a few wheels, and one-sided supports, solved implicitly at
+each step.
 
 The compression of wheel i is ``delta_i = b_i - sum_j A_ij F_j`` where ``b`` is the compression
 if no contact force acted this step and ``A`` [m/N] the compliance of wheels plus rail at the
 contact points under the step's effective stiffness.  With ``F = K_H * max(delta, 0)^1.5`` the
 equations ``delta + A F(delta) = b`` are monotone in delta and are solved by Newton's method.
+Unknowns after the first ``nw`` are the closures of one-sided supports (hanging sleepers), whose
+force is ``k max(closure - gap, 0)``: the same equations, another monotone law.
 """
 import numpy as np
 
@@ -19,9 +22,11 @@ def hertz_force(delta, kh):
 
 
 @jit
-def solve_contact(b, A, kh, delta, force, tol, max_iter, J, r, dF):
+def solve_contact(b, A, kh, nw, k_sup, gap, delta, force, tol, max_iter, J, r, dF):
     """Solve for ``delta`` (in place; its entry values are the first guess) and ``force``, using
-    the caller's scratch arrays J (n, n), r (n), dF (n) (no allocation in the time loop).
+    the caller's scratch arrays J (n, n), r (n), dF (n) (no allocation in the time loop).  The
+    first ``nw`` unknowns are Hertz compressions (K_H ``kh`` [N/m^1.5]); unknown nw + j is the
+    closure of support j, stiffness k_sup[j] [N/m] beyond gap[j] [m].
 
     Returns the number of iterations used, or -1 if Newton did not converge.
     """
@@ -29,7 +34,15 @@ def solve_contact(b, A, kh, delta, force, tol, max_iter, J, r, dF):
     for it in range(max_iter):
         for j in range(n):
             d = delta[j]
-            if d > 0.0:
+            if j >= nw:
+                s = d - gap[j - nw]
+                if s > 0.0:
+                    force[j] = k_sup[j - nw] * s
+                    dF[j] = k_sup[j - nw]
+                else:
+                    force[j] = 0.0
+                    dF[j] = 0.0
+            elif d > 0.0:
                 s = np.sqrt(d)
                 force[j] = kh * d * s
                 dF[j] = 1.5 * kh * s
@@ -64,7 +77,9 @@ def solve_contact(b, A, kh, delta, force, tol, max_iter, J, r, dF):
         if not step < 1e30:
             return -1
         if step <= tol:
-            for j in range(n):
+            for j in range(nw):
                 force[j] = hertz_force(delta[j], kh)
+            for j in range(nw, n):
+                force[j] = k_sup[j - nw] * max(delta[j] - gap[j - nw], 0.0)
             return it + 1
     return -1

@@ -18,7 +18,9 @@ small jitted steps: the predictor (:func:`newmark_predictor`, then one sparse pr
 and one sparse LU solve of the track, :func:`mass_damping_products` and :func:`effective_solves`;
 :func:`vehicle_predictor`, a 10x10 product), the contact equations (:func:`contact_system`: shape
 functions, compressions, compliances), the contact Newton (:func:`kernels.contact.solve_contact`),
-the correction (:func:`add_contact_response`, 16 short axpys), the Newmark update
+the correction (:func:`add_contact_response`, 16 short axpys), with hanging sleepers their rows of
+the contact equations (:func:`support_system`) and correction (:func:`add_support_response`), the
+Newmark update
 (:func:`newmark_update`, the same for track, vehicle, :mod:`kernels.moving_load` and the linear
 impulse of the receptance) and the records and checks (:func:`record_step`).
 
@@ -181,10 +183,31 @@ def contact_system(x0, length, phi, EI, kGA, dof, band, band_lo, band_hi, keff_i
 
 
 @jit(inline=True)
+def support_system(sleeper_dof, ballast_dof, response, dof, elem, N, u, p, nw, b, A):
+    """The one-sided supports' rows and columns (from nw on) of the contact equations of problem p
+    (supports as :class:`kernels.structs.Supports`; elem, N, u as :func:`contact_system` leaves
+    them): b = the predicted closures u[sleeper] - u[ballast] [m]; A [m/N] their compliances to
+    the supports' forces and the wheels' (a support's force pushes sleeper up and ballast down)."""
+    nh = sleeper_dof.shape[0]
+    for j in range(nh):
+        r = nw + j
+        b[r] = u[sleeper_dof[j]] - u[ballast_dof[j]]
+        for i in range(nw):
+            e = elem[p, i]
+            s = 0.0
+            for q in range(4):
+                s += N[i, q] * response[j, dof[e, q]]
+            A[i, r] = -s
+            A[r, i] = -s
+        for m in range(nh):
+            A[nw + m, r] = response[j, sleeper_dof[m]] - response[j, ballast_dof[m]]
+
+
+@jit(inline=True)
 def add_contact_response(band, band_lo, band_hi, keff_inv, wheel_dof, p, elem, N, force, u, uv):
-    """The correction: add the response of track ``u`` (n,) and vehicle uv[p] to the contact
-    forces ``force`` [N] (down on the rail, up on the wheels)."""
-    for i in range(force.shape[0]):
+    """The correction: add the response of track ``u`` (n,) and vehicle uv[p] to the wheels'
+    contact forces ``force[:nw]`` [N] (down on the rail, up on the wheels)."""
+    for i in range(elem.shape[1]):
         fi = force[i]
         if fi != 0.0:
             e = elem[p, i]
@@ -201,13 +224,23 @@ def add_contact_response(band, band_lo, band_hi, keff_inv, wheel_dof, p, elem, N
 
 
 @jit(inline=True)
+def add_support_response(response, nw, force, u):
+    """The correction for the supports' forces force[nw:] [N]: u (n,) -= force * response."""
+    for j in range(response.shape[0]):
+        fj = force[nw + j]
+        if fj != 0.0:
+            for k in range(u.shape[0]):
+                u[k] -= fj * response[j, k]
+
+
+@jit(inline=True)
 def record_step(rec_dof, field_dof, field_every, p, step, force, delta, u, uv, runaway_disp,
                 rec_out, force_out, delta_out, veh_out, field_out, status):
     """Write step ``step`` of problem p (row p of delta, u, uv) into the records (as
     :class:`kernels.structs.Records`) and check it: a non-finite force or displacement sets
     status[p] = NON_FINITE, a vehicle displacement beyond ``runaway_disp`` RUNAWAY."""
     bad = False
-    for i in range(force.shape[0]):
+    for i in range(force_out.shape[2]):
         force_out[p, step, i] = force[i]
         delta_out[p, step, i] = delta[p, i]
         if not np.isfinite(force[i]):
@@ -231,12 +264,12 @@ def record_step(rec_dof, field_dof, field_every, p, step, force, delta, u, uv, r
 
 
 @jit
-def run_coupled(track, rail, vehicle, motion, load, state, records):
+def run_coupled(track, rail, vehicle, motion, load, state, records, supports):
     """Integrate B problems for motion.n_steps[b] steps each from ``state`` (overwritten with the
     final state); writes ``records`` (status[b], reached[b]: the last step done).  B is 1 or 2 for
     the paired solves (any B works, pairs are fastest).  The arguments are the NamedTuples of
     :mod:`kernels.structs`: TrackFactors, RailElements, Vehicle, Motion, ExternalLoad, State,
-    Records.  Units SI, displacements down positive.
+    Records, Supports.  Units SI, displacements down positive.
 
     The fields are unpacked once here and the steps take plain arrays: a NamedTuple handed to a
     step would be reference-counted field by field at every step."""
@@ -250,10 +283,13 @@ def run_coupled(track, rail, vehicle, motion, load, state, records):
     ext_track, ext_vehicle, ext_hist = load
     u, v, a, uv, vv, av, delta = state
     rec_dof, rec_out, force_out, delta_out, veh_out, field_dof, field_every, field_out, status, reached = records
+    sup_sleeper, sup_ballast, sup_k, sup_gap, sup_response = supports
 
     B, n = u.shape
     nv = uv.shape[1]
     nw = wheel_x0.shape[0]
+    nh = sup_k.shape[0]
+    nc = nw + nh                           # unknowns of the contact equations: wheels, then supports
     y1 = np.empty((B, n))
     y2 = np.empty((B, n))
     u_new = np.empty((B, n))
@@ -266,12 +302,12 @@ def run_coupled(track, rail, vehicle, motion, load, state, records):
     N = np.empty((nw, 4))
     elem = np.zeros((B, nw), np.int64)
     local = np.empty(nw)
-    b = np.empty(nw)
-    A = np.empty((nw, nw))
-    force = np.empty(nw)
-    work_J = np.empty((nw, nw))
-    work_r = np.empty(nw)
-    work_dF = np.empty(nw)
+    b = np.empty(nc)
+    A = np.empty((nc, nc))
+    force = np.empty(nc)
+    work_J = np.empty((nc, nc))
+    work_r = np.empty(nc)
+    work_dF = np.empty(nc)
     total = 0
     for p in range(B):
         status[p] = OK
@@ -309,12 +345,16 @@ def run_coupled(track, rail, vehicle, motion, load, state, records):
                 rough[i] = profile_height(prof_x0, prof_dx, prof, p, i, x[i])
             contact_system(x0, length, phi, EI, kGA, dof, band, band_lo, band_hi, Kvinv, wheel_dof,
                            x, rough, up, uv_new, p, elem, N, local, b, A)
+            if nh > 0:
+                support_system(sup_sleeper, sup_ballast, sup_response, dof, elem, N, up, p, nw, b, A)
             dl = delta[p]
-            if solve_contact(b, A, hertz, dl, force, 1e-13, 60, work_J, work_r, work_dF) < 0:
+            if solve_contact(b, A, hertz, nw, sup_k, sup_gap, dl, force, 1e-13, 60, work_J, work_r, work_dF) < 0:
                 status[p] = CONTACT_FAILED
                 reached[p] = step
                 continue
             add_contact_response(band, band_lo, band_hi, Kvinv, wheel_dof, p, elem, N, force, up, uv_new)
+            if nh > 0:
+                add_support_response(sup_response, nw, force, up)
             newmark_update(u_new, u, v, a, dt, p)
             newmark_update(uv_new, uv, vv, av, dt, p)
             reached[p] = step

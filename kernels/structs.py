@@ -78,6 +78,19 @@ class ExternalLoad(NamedTuple):
     history: np.ndarray        # (B, S+1) force at each step [N]
 
 
+class Supports(NamedTuple):
+    """One-sided supports (hanging sleepers): the ballast under sleeper j pushes back with
+    ``stiffness[j] * (closure - gap[j])`` once the closure u[sleeper] - u[ballast] exceeds the
+    gap, and with nothing before; the track matrices hold no spring or damper there.  nh may be 0."""
+
+    sleeper_dof: np.ndarray  # (nh,) int64
+    ballast_dof: np.ndarray  # (nh,) int64
+    stiffness: np.ndarray    # (nh,) [N/m]
+    gap: np.ndarray          # (nh,) [m]
+    response: np.ndarray     # (nh, n) Keff^-1 (e_sleeper - e_ballast) [m/N]: the track's response to a unit
+                             # pair of forces pressing sleeper and ballast together within a step
+
+
 class State(NamedTuple):
     """Displacements, velocities, accelerations: the state at t = 0 on entry, overwritten."""
 
@@ -87,7 +100,8 @@ class State(NamedTuple):
     uv: np.ndarray           # (B, nv) vehicle [m, rad]
     vv: np.ndarray           # (B, nv)
     av: np.ndarray           # (B, nv)
-    delta: np.ndarray        # (B, nw) Hertz compressions [m] (first guess of each step's Newton)
+    delta: np.ndarray        # (B, nw + nh) Hertz compressions, then the supports' closures [m] (first guess
+                             # of each step's Newton)
 
 
 class Records(NamedTuple):
@@ -109,6 +123,13 @@ class Records(NamedTuple):
 def track_factors(f) -> TrackFactors:
     """:class:`TrackFactors` from an object with the attributes of ``railviz.model.system.Factored``."""
     return TrackFactors(f.Ei, f.EMx, f.ECx, f.Lp, f.Li, f.Lx, f.Up, f.Ui, f.Ux, f.Udinv, f.Gb, f.gt_lo, f.gt_hi)
+
+
+def supports(t, f) -> Supports:
+    """:class:`Supports` of the hanging sleepers of a ``railviz.model.track.TrackModel`` t, with the
+    response rows of ``railviz.model.system.Factored`` f."""
+    sd, bd = t.hang_dofs
+    return Supports(sd.astype(np.int64), bd.astype(np.int64), t.hang_stiffness, t.hang_gap, f.hang_response)
 
 
 def rail_elements(t) -> RailElements:

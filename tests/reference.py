@@ -12,6 +12,8 @@ Units: SI throughout (m, s, N, kg, Hz), displacements positive downward.
 """
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import scipy.integrate as si
 
@@ -177,13 +179,17 @@ def static_interpolation(sec: dict, a: float, le: float) -> np.ndarray:
     return -np.linalg.solve(K[np.ix_(inner, inner)], K[np.ix_(inner, outer)])[0]
 
 
-def dense_track_solve(track: dict, line_length: float, n_per_bay: int, loads):
+def dense_track_solve(track: dict, line_length: float, n_per_bay: int, loads, hanging=None, closed_out=None):
     """Static solve of a discretely supported rail, dense, written from the model notes.
 
     Rail nodes: the rail ends, the sleepers (as many as fit at the spacing, centred), n_per_bay
     equal elements per bay, **plus a node at every load** so that point loads need no shape
     functions.  DOFs: [w_0, th_0, ..., w_n, th_n, sleepers..., ballast blocks...].
-    loads: list of (x [m], P [N], down positive).  Returns (x_nodes, w_nodes, w_sleepers).
+    loads: list of (x [m], P [N], down positive).  hanging: {sleeper index: gap [m]}, sleepers
+    whose ballast pushes back k_b (closure - gap) only once closure = w_sleeper - w_ballast
+    exceeds the gap: every open/closed combination is solved and the one that agrees with itself
+    is returned (brute force, no iteration); its open/closed tuple (in sleeper order) is appended
+    to the list ``closed_out`` if given.  Returns (x_nodes, w_nodes, w_sleepers).
     """
     ls = track["sleeper_spacing"]
     ns = int(np.floor(line_length / ls + 1e-9)) + 1
@@ -208,19 +214,35 @@ def dense_track_solve(track: dict, line_length: float, n_per_bay: int, loads):
             K[i, j] -= k
             K[j, i] -= k
 
+    hanging = hanging or {}
     for j, xj in enumerate(xs):
         node = int(np.argmin(np.abs(x - xj)))
         sl, bl = 2 * nn + j, 2 * nn + ns + j
         spring(2 * node, sl, track["pad_stiffness"])
-        spring(sl, bl, track["ballast_stiffness"])
+        if j not in hanging:
+            spring(sl, bl, track["ballast_stiffness"])
         spring(bl, None, track["subgrade_stiffness"])
         if j + 1 < ns:
             spring(bl, bl + 1, track["ballast_shear_stiffness"])
     f = np.zeros(n)
     for xp, P in loads:
         f[2 * int(np.argmin(np.abs(x - xp)))] += P
-    u = np.linalg.solve(K, f)
-    return x, u[0:2 * nn:2], u[2 * nn:2 * nn + ns]
+    K_open = K.copy()
+    hang = sorted(hanging)
+    for closed in itertools.product([False, True], repeat=len(hang)):
+        K, fc = K_open.copy(), f.copy()
+        for j, c in zip(hang, closed):
+            if c:                     # spring k (w_s - w_b - gap): K gets k, the load k gap up/down
+                sl, bl = 2 * nn + j, 2 * nn + ns + j
+                spring(sl, bl, track["ballast_stiffness"])
+                fc[sl] += track["ballast_stiffness"] * hanging[j]
+                fc[bl] -= track["ballast_stiffness"] * hanging[j]
+        u = np.linalg.solve(K, fc)
+        if all((u[2 * nn + j] - u[2 * nn + ns + j] > hanging[j]) == c for j, c in zip(hang, closed)):
+            if closed_out is not None:
+                closed_out.append(closed)
+            return x, u[0:2 * nn:2], u[2 * nn:2 * nn + ns]
+    raise AssertionError("no open/closed combination of the hanging sleepers agrees with itself")
 
 
 # ------------------------------------------------------------ dense coupled time integration

@@ -131,6 +131,8 @@ class Train(param.Parameterized):
                              "ahead")
 
 
+MAX_HANGING_SLEEPERS = 16     # each is one more unknown of the contact equations at every step
+MAX_HANGING_GAP_MM = 20.0
 ZONE_FACTORS = ("pad_stiffness", "ballast_stiffness", "subgrade_stiffness", "sleeper_mass", "ballast_mass")
 
 Zone = type("Zone", (param.Parameterized,), {
@@ -146,6 +148,10 @@ Zone = type("Zone", (param.Parameterized,), {
     **{f"{k}_sleepers": param.String("", doc=f"Per sleeper: 'i:f i:f ...' multiplies track.{k} of sleeper i "
                                          f"(0-based, as record_sleepers) by f (0.01 to 100), on top of the zone")
        for k in ZONE_FACTORS},
+    "hanging_sleepers": param.String("", doc="Hanging (voided) sleepers: 'i:g i:g ...' leaves a gap of g mm (0 to "
+                                     f"{MAX_HANGING_GAP_MM:g}) between sleeper i and its ballast block; the ballast "
+                                     "then carries load only once the gap has closed (one-sided spring, no damping; "
+                                     f"at most {MAX_HANGING_SLEEPERS} sleepers)"),
 })
 
 

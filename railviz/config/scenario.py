@@ -25,7 +25,7 @@ import param
 
 from railviz.config.facts import SMOOTH_RAIL
 from railviz.config.ground import load_soil, make_soil
-from railviz.config.params import OPTIONAL_SECTIONS, SECTIONS
+from railviz.config.params import MAX_HANGING_GAP_MM, MAX_HANGING_SLEEPERS, OPTIONAL_SECTIONS, SECTIONS
 from railviz.config.paths import scenario_dir
 from railviz.errors import ScenarioError
 
@@ -98,6 +98,7 @@ def check_value(section: str, key: str, value, where: str = ""):
         if not isinstance(value, str):
             raise ScenarioError(f"{prefix}{section}.{key} = {value!r} is not allowed: must be a string")
         parse = (parse_points if (section, key) == ("excitation", "defect_points")
+                 else parse_hanging_sleepers if (section, key) == ("zone", "hanging_sleepers")
                  else parse_sleeper_factors if section == "zone" and key.endswith("_sleepers") else None)
         if parse is not None:
             try:
@@ -139,24 +140,39 @@ def parse_points(text: str) -> list[tuple[float, float]]:
     return pts
 
 
-def parse_sleeper_factors(text: str) -> dict[int, float]:
-    """'i:f i:f ...' (spaces, commas or semicolons between) -> {sleeper index: factor}; '' -> {}.
-    Raises ValueError saying what is wrong: i a whole number >= 0 given once, f from 0.01 to 100."""
+def parse_sleeper_values(text: str, lo: float = 0.01, hi: float = 100.0, what: str = "factor",
+                         most: int | None = None) -> dict[int, float]:
+    """'i:f i:f ...' (spaces, commas or semicolons between) -> {sleeper index: value}; '' -> {}.
+    Raises ValueError saying what is wrong: i a whole number >= 0 given once, f from ``lo`` to
+    ``hi``, at most ``most`` items."""
     out: dict[int, float] = {}
     for it in text.replace(",", " ").replace(";", " ").split():
         try:
             i_text, f_text = it.split(":")
             i, f = float(i_text), float(f_text)
         except ValueError:
-            raise ValueError(f"item {it!r} must be i:f (a sleeper index and a factor)") from None
+            raise ValueError(f"item {it!r} must be i:{what[0]} (a sleeper index and a {what})") from None
         if not (i.is_integer() and i >= 0):
             raise ValueError(f"item {it!r}: the sleeper index must be a whole number >= 0")
-        if not 0.01 <= f <= 100.0:
-            raise ValueError(f"item {it!r}: the factor must be from 0.01 to 100")
+        if not lo <= f <= hi:
+            raise ValueError(f"item {it!r}: the {what} must be from {lo:g} to {hi:g}")
         if int(i) in out:
             raise ValueError(f"item {it!r}: sleeper {int(i)} is given twice")
         out[int(i)] = f
+        if most is not None and len(out) > most:
+            raise ValueError(f"at most {most} sleepers")
     return out
+
+
+def parse_sleeper_factors(text: str) -> dict[int, float]:
+    """'i:f ...' -> {sleeper index: factor from 0.01 to 100} (:func:`parse_sleeper_values`)."""
+    return parse_sleeper_values(text)
+
+
+def parse_hanging_sleepers(text: str) -> dict[int, float]:
+    """'i:g ...' -> {sleeper index: gap [mm] from 0 to MAX_HANGING_GAP_MM}, at most
+    MAX_HANGING_SLEEPERS sleepers (:func:`parse_sleeper_values`)."""
+    return parse_sleeper_values(text, 0.0, MAX_HANGING_GAP_MM, "gap in mm", MAX_HANGING_SLEEPERS)
 
 
 def section_defaults(section: str) -> dict:

@@ -11,11 +11,20 @@ import numpy as np
 
 from railviz.errors import SimulationError
 from railviz.model.excitation import Excitation, build_excitation
-from railviz.model.system import Factored, moving_start, prepare_track, prepare_vehicle, static_equilibrium
+from railviz.model.system import Factored, moving_start, prepare_track, prepare_vehicle, static_state
 from railviz.model.track import TrackModel
 from railviz.model.vehicle import VehicleModel
 from railviz_kernels import newmark
-from railviz_kernels.structs import ExternalLoad, Motion, Records, State, Vehicle, rail_elements, track_factors
+from railviz_kernels.structs import (
+    ExternalLoad,
+    Motion,
+    Records,
+    State,
+    Vehicle,
+    rail_elements,
+    supports,
+    track_factors,
+)
 
 
 @dataclass
@@ -85,7 +94,9 @@ def integrate_many(p: Prepared, wheel_x0, speeds, n_steps, rec_dof, *, field_eve
             raise SimulationError(f"excitation.flat_wheel = {w + 1} is not allowed: must be 1..{wheel_x0.size}")
     prof_x0, prof_dx, prof = exc.sample(wheel_x0, speeds, float(dt), steps)
     rough0 = prof[0, :, 0].copy()                # the heights at t = 0 (the same for every problem)
-    ut, uv, F0, d0 = static_equilibrium(track, vm, wheel_x0, kh, rough0, fac.static_lu)
+    ut, uv, F0, d0 = static_state(track, vm, wheel_x0, kh, rough0, fac.static_lu)
+    sd, bd = track.hang_dofs
+    closure0 = ut[sd] - ut[bd]                   # the hanging sleepers' closures (first guesses)
     rec_dof = np.asarray(rec_dof, np.int64)
     field_dof = track.rail_w_dof.astype(np.int64)
     n_frames = S // field_every + 1
@@ -99,7 +110,7 @@ def integrate_many(p: Prepared, wheel_x0, speeds, n_steps, rec_dof, *, field_eve
     uvv, vv, av = np.tile(uv, (B, 1)), np.zeros((B, nv)), np.zeros((B, nv))
     for b, V in enumerate(speeds):          # the static state moving with the train (no start transient)
         v[b], a[b], vv[b], av[b] = moving_start(track, vm, wheel_x0, float(V), kh, s, fac.static_lu, rough0)
-    delta = np.tile(d0, (B, 1))
+    delta = np.tile(np.r_[d0, closure0], (B, 1))
     rec = start(ut[rec_dof], (S + 1, rec_dof.size))
     force = start(F0, (S + 1, nw))
     comp = start(d0, (S + 1, nw))
@@ -116,6 +127,7 @@ def integrate_many(p: Prepared, wheel_x0, speeds, n_steps, rec_dof, *, field_eve
         ExternalLoad(ext_track, ext_vehicle, ext_hist),
         State(u, v, a, uvv, vv, av, delta),
         Records(rec_dof, rec, force, comp, veh, field_dof, int(field_every), field, status, reached),
+        supports(track, fac),
     )
     out = []
     for b in range(B):

@@ -16,6 +16,7 @@ from railviz.model.track import TrackModel, assemble_track
 from railviz.model.vehicle import VehicleModel, assemble_train
 from railviz_kernels.banded import inverse_rows_local
 from railviz_kernels.shape import displacement_shape_np
+from railviz_kernels.sparse import lu_solve_inplace
 
 
 @dataclass
@@ -37,6 +38,7 @@ class Factored:
     EMx: np.ndarray     # ... M values on it [kg]
     ECx: np.ndarray     # ... C values on it [N s/m]
     static_lu: object   # SuperLU of the static track stiffness K (for static equilibrium)
+    hang_response: np.ndarray = None   # (nh, n) Keff^-1 (e_sleeper - e_ballast) of each hanging sleeper [m/N]
 
 
 # Entries of a row of Keff^-1 below this fraction of the row's peak are skipped when the contact
@@ -75,6 +77,10 @@ def factor_effective(track: TrackModel, dt: float) -> Factored:
                  np.zeros((0, 0)), np.zeros(0, np.int64), np.zeros(0, np.int64), Ei, EMx, ECx,
                  sla.splu(track.K.tocsc()))
     f.Gb, f.gt_lo, f.gt_hi = banded_inverse_rows(f, track.node_dof.ravel())
+    f.hang_response = np.zeros((track.hang_sleeper.size, n))
+    for j, (a, b) in enumerate(zip(*track.hang_dofs)):
+        f.hang_response[j, a], f.hang_response[j, b] = 1.0, -1.0
+        lu_solve_inplace(f.Lp, f.Li, f.Lx, f.Up, f.Ui, f.Ux, f.Udinv, f.hang_response[j])
     return f
 
 
@@ -151,7 +157,7 @@ def moving_start(track: TrackModel, vehicle: VehicleModel, wheel_x, speed: float
     wheel_x = np.asarray(wheel_x, float)
     h = 1e-3                                                          # [m], well inside an element
     rough = roughness(settings, wheel_x) if rough is None else np.asarray(rough, float)
-    lo, hi = (static_equilibrium(track, vehicle, wheel_x + d, kh, rough, lu) for d in (-h, h))
+    lo, hi = (static_state(track, vehicle, wheel_x + d, kh, rough, lu) for d in (-h, h))
     vt = speed * (hi[0] - lo[0]) / (2 * h)
     vv = speed * (hi[1] - lo[1]) / (2 * h)
     at = sla.spsolve(track.M.tocsc(), -(track.C @ vt))
@@ -159,13 +165,43 @@ def moving_start(track: TrackModel, vehicle: VehicleModel, wheel_x, speed: float
     return vt, at, vv, av
 
 
-def static_equilibrium(track: TrackModel, vehicle: VehicleModel, wheel_x, kh: float, rough, static_lu=None):
+def static_state(track: TrackModel, vehicle: VehicleModel, wheel_x, kh: float, rough, static_lu=None):
+    """:func:`static_equilibrium` on a track with hanging sleepers (``track.hang_*``): the
+    supports whose sleeper has closed its gap are springs k (closure - gap), found by an active
+    set (start: all open; then closed = those whose closure exceeds the gap; until no support
+    changes).  Without hanging sleepers: static_equilibrium.  The problem is convex (a one-sided
+    spring stores k max(closure - gap, 0)^2 / 2); if the set has not settled after 4 nh + 4
+    rounds, the run stops with a message."""
+    nh = track.hang_sleeper.size
+    if nh == 0:
+        return static_equilibrium(track, vehicle, wheel_x, kh, rough, static_lu)
+    sd, bd = track.hang_dofs
+    cols = np.r_[np.arange(nh), np.arange(nh)]
+    E = sp.csc_matrix((np.r_[np.ones(nh), -np.ones(nh)], (np.r_[sd, bd], cols)), shape=(track.n_dof, nh))
+    closed = np.zeros(nh, bool)
+    for _ in range(4 * nh + 4):
+        k = track.hang_stiffness * closed
+        K = (track.K + E @ sp.diags(k) @ E.T).tocsc()
+        load = E @ (k * track.hang_gap)
+        out = static_equilibrium(track, vehicle, wheel_x, kh, rough, sla.splu(K) if closed.any() else static_lu,
+                                 track_load=load)
+        now = out[0][sd] - out[0][bd] > track.hang_gap
+        if np.array_equal(now, closed):
+            return out
+        closed = now
+    raise SimulationError("the static state with zone.hanging_sleepers did not settle; check their gaps")
+
+
+def static_equilibrium(track: TrackModel, vehicle: VehicleModel, wheel_x, kh: float, rough, static_lu=None,
+                       track_load=None):
     """Static equilibrium of vehicle on track with Hertz contact.
 
     The vehicle is condensed onto its wheels (F = F0 - S z: wheel loads as a function of the wheel
-    displacements z), the track onto the contact points (w = C F, C = P^T K^-1 P), and the four
-    contact equations F = K_H (z - w + r)^1.5 are solved by Newton's method.  ``w`` includes the
-    rail's local deflection inside the loaded element (as in the time loop).
+    displacements z), the track onto the contact points (w = C F + w_0, C = P^T K^-1 P), and the
+    four contact equations F = K_H (z - w + r)^1.5 are solved by Newton's method.  ``w`` includes
+    the rail's local deflection inside the loaded element (as in the time loop); ``w_0`` is the
+    rail's deflection under ``track_load`` (n,) [N] (a force fixed on the track: None, none).
+    ``static_lu`` factors K (default: track.K).
     Returns (u_track [m], u_vehicle [m, rad], contact forces [N], compressions [m]).
     """
     lu = static_lu if static_lu is not None else sla.splu(track.K.tocsc())
@@ -177,13 +213,14 @@ def static_equilibrium(track: TrackModel, vehicle: VehicleModel, wheel_x, kh: fl
     KtP = lu.solve(P)                       # track response to unit contact forces
     Cs = P.T @ KtP                          # (nw, nw) m/N, plus each element's local part:
     Cs += np.diag([track.local_compliance(x) for x in wheel_x])
+    u0 = np.zeros(nt) if track_load is None else lu.solve(np.asarray(track_load, float))
+    rough = np.asarray(rough, float) - P.T @ u0     # the rail's deflection under the fixed load: a lower head
     Kv, f = vehicle.K, vehicle.gravity_force
     W = vehicle.wheel_dof
     I = np.setdiff1d(np.arange(Kv.shape[0]), W)
     KII_inv = np.linalg.inv(Kv[np.ix_(I, I)])
     S = Kv[np.ix_(W, W)] - Kv[np.ix_(W, I)] @ KII_inv @ Kv[np.ix_(I, W)]
     F0 = f[W] - Kv[np.ix_(W, I)] @ KII_inv @ f[I]
-    rough = np.asarray(rough, float)
     p0 = vehicle.static_wheel_load
     z = Cs @ np.full(nw, p0) + (p0 / kh) ** (2 / 3) - rough
     Id = np.eye(nw)
@@ -209,7 +246,7 @@ def static_equilibrium(track: TrackModel, vehicle: VehicleModel, wheel_x, kh: fl
         raise SimulationError(
             f"the vehicle sags {sag:.3g} m on its suspension under its own weight (more than {MAX_STATIC_SAG:g} m): "
             f"vehicle.primary_stiffness / vehicle.secondary_stiffness are too soft for its masses")
-    return KtP @ F, uv, F, delta
+    return KtP @ F + u0, uv, F, delta
 
 
 @lru_cache(maxsize=16)

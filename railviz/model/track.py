@@ -14,13 +14,13 @@ the unloaded track's rest position.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
 
 from railviz.config.params import ZONE_FACTORS
-from railviz.config.scenario import parse_sleeper_factors
+from railviz.config.scenario import parse_hanging_sleepers, parse_sleeper_factors
 from railviz.errors import SimulationError
 from railviz.model.layout import rail_nodes, sleeper_layout  # noqa: F401 - re-exported
 from railviz.model.timoshenko import element_mass, element_stiffness, rail_properties, shear_parameter
@@ -48,6 +48,16 @@ class TrackModel:
     sleeper_spacing: float
     EI: float = 0.0             # rail bending stiffness [N m^2]
     kGA: float = 0.0            # rail shear stiffness kappa G A [N]
+    # hanging (voided) sleepers: their ballast spring and damper are not in K and C; the
+    # ballast carries k (closure - gap) once the sleeper has closed the gap (one-sided support)
+    hang_sleeper: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))   # (nh,) sleeper index
+    hang_stiffness: np.ndarray = field(default_factory=lambda: np.zeros(0))            # (nh,) [N/m]
+    hang_gap: np.ndarray = field(default_factory=lambda: np.zeros(0))                  # (nh,) [m]
+
+    @property
+    def hang_dofs(self) -> tuple[np.ndarray, np.ndarray]:
+        """(sleeper DOFs, ballast DOFs) of the hanging sleepers, int64."""
+        return self.sleeper_dof[self.hang_sleeper], self.ballast_dof[self.hang_sleeper]
 
     @property
     def n_dof(self) -> int:
@@ -165,6 +175,18 @@ def sleeper_values(track: dict, sleeper_x, zone: dict | None) -> dict:
     return out
 
 
+def hanging_sleepers(zone: dict | None, n_sleepers: int) -> tuple[np.ndarray, np.ndarray]:
+    """(sleeper indices int64, gaps [m]) of ``zone['hanging_sleepers']`` ('i:g_mm ...'), in index
+    order; one-line error for a sleeper the line does not have."""
+    listed = parse_hanging_sleepers(zone.get("hanging_sleepers", "")) if zone else {}
+    for i in listed:
+        if i >= n_sleepers:
+            raise SimulationError(f"zone.hanging_sleepers: sleeper {i} does not exist (this line has sleepers "
+                                  f"0..{n_sleepers - 1})")
+    idx = np.array(sorted(listed), np.int64)
+    return idx, np.array([listed[i] * 1e-3 for i in idx])
+
+
 def assemble_track(track: dict, settings: dict, supports: bool = True, zone: dict | None = None) -> TrackModel:
     """Assemble the track of ``track`` (Track values) over ``settings['line_length']``; ``zone``
     (Zone values) varies the support values sleeper by sleeper (:func:`sleeper_values`).
@@ -203,9 +225,12 @@ def assemble_track(track: dict, settings: dict, supports: bool = True, zone: dic
         shear_c = np.where(last, 0.0, track["ballast_shear_damping"])
         nb = np.where(last, bd, nxt)                     # the last block's (zero) shear spring: to itself
         sv = sleeper_values(track, sx, zone)
-        asm.add("K", [_spring(w, sd, sv["pad_stiffness"]), _spring(sd, bd, sv["ballast_stiffness"]),
+        hang, gap = hanging_sleepers(zone, sx.size)
+        touching = np.ones(sx.size)
+        touching[hang] = 0.0                             # a hanging sleeper's ballast: one-sided, not in K, C
+        asm.add("K", [_spring(w, sd, sv["pad_stiffness"]), _spring(sd, bd, sv["ballast_stiffness"] * touching),
                       _spring(bd, None, sv["subgrade_stiffness"]), _spring(bd, nb, shear_k)])
-        asm.add("C", [_spring(w, sd, track["pad_damping"]), _spring(sd, bd, track["ballast_damping"]),
+        asm.add("C", [_spring(w, sd, track["pad_damping"]), _spring(sd, bd, track["ballast_damping"] * touching),
                       _spring(bd, None, track["subgrade_damping"]), _spring(bd, nb, shear_c)])
         asm.add("M", [_spring(sd, None, sv["sleeper_mass"]), _spring(bd, None, sv["ballast_mass"])])
 
@@ -216,4 +241,6 @@ def assemble_track(track: dict, settings: dict, supports: bool = True, zone: dic
         sleeper_node=sleeper_node, sleeper_dof=sleeper_dof, ballast_dof=ballast_dof, line_length=L,
         sleeper_spacing=ls,
         EI=rp["EI"], kGA=rp["kGA"],
+        **({"hang_sleeper": hang, "hang_stiffness": sv["ballast_stiffness"][hang], "hang_gap": gap}
+           if supports else {}),
     )
