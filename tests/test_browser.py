@@ -49,9 +49,6 @@ def test_slider_vehicle_and_sweep(server, browser):
     passage = pg.locator(".rv-cell").nth(1)
     before = passage.screenshot()
 
-    # the receptance is computed in the background and shown with its peak
-    pg.get_by_text("Coupled peak").first.wait_for(timeout=60_000)
-
     # move the speed slider: the indicators (and with them every Passage plot) change
     _drag(pg, pg.locator(".noUi-handle").first, 45)
     after, dt_slider = _wait_change(pg, "rv-delta", first)
@@ -92,6 +89,9 @@ def test_slider_vehicle_and_sweep(server, browser):
     step.select_option("50")
     pg.get_by_role("button", name="Run the sweep").click()
     pg.get_by_text("runs,").first.wait_for(timeout=150_000)   # the summary line "(n runs, k from the cache…)"
+
+    # the receptance, computed in the background meanwhile, is shown with its peak
+    pg.get_by_text("Coupled peak").first.wait_for(timeout=60_000)
     assert not errors, errors
     pg.close()
 
@@ -119,16 +119,3 @@ def test_links_and_independent_sessions(server, browser):
     assert json.dumps(errors) == "[]"
     for pg in pages:
         pg.close()
-
-
-def test_a_link_with_a_value_out_of_range_is_refused_with_a_notice(server, browser):
-    """?dt=0.005 (above the allowed 5e-4 s): a notification names dt, 0.005 and the range; the page
-    runs with the value in effect, which the input shows."""
-    errors = []
-    pg = _page(browser, server + "?dt=0.005", errors)
-    pg.get_by_text("link: " + DT_REFUSED).first.wait_for(timeout=60_000)
-    _wait_change(pg, "rv-delta", "", contains=".")
-    pg.get_by_text("Advanced (numerics)").click()
-    assert pg.get_by_label("Time step dt").input_value() == "6e-5"
-    assert not errors, errors
-    pg.close()

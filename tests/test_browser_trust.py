@@ -5,6 +5,7 @@ export that opens offline, no console errors.  One server for every browser test
 started with a scenario folder holding a vehicle whose label is markup)."""
 from __future__ import annotations
 
+import json
 import re
 import urllib.parse
 
@@ -77,13 +78,20 @@ def test_hostile_values_in_every_url_parameter_run_no_script(dashboard_server, b
     p.close()
 
 
-def test_a_vehicle_label_with_markup_is_shown_as_text(dashboard_server, browser):
-    p = Page(browser, dashboard_server + "?vehicle=hostile")
+def test_a_vehicle_label_with_markup_is_shown_as_text_on_a_phone_in_the_one_theme(dashboard_server, browser):
+    """?vehicle=hostile&theme=dark on a phone's screen: the label is shown as typed (no markup runs),
+    the theme request gets a notice (one light theme), and the sidebar leaves the notebook on screen."""
+    p = Page(browser, dashboard_server + "?vehicle=hostile&theme=dark", width=390, height=844)
     p.wait_numbers()
     p.pg.get_by_text("Hostile <b>label</b> at 250 km/h", exact=False).first.wait_for(timeout=60_000)
     options = p.pg.locator("select").first.locator("option").all_inner_texts()
     assert HOSTILE_LABEL in options                          # the select shows the label as typed
-    p.pg.wait_for_timeout(500)
+    p.pg.get_by_text("the dashboard has one (light) theme", exact=False).first.wait_for(timeout=30_000)
+    bg = p.pg.evaluate("getComputedStyle(document.body).backgroundColor")
+    assert bg in ("rgb(255, 255, 255)", "rgba(0, 0, 0, 0)"), bg
+    h = p.pg.evaluate("() => { const s = document.querySelector('#sidebar'); return s ? s.getBoundingClientRect()"
+                      ".height : 0; }")
+    assert h <= 0.5 * 844, h                                   # the notebook stays on the screen
     assert not p.pwned()
     p.close()
 
@@ -143,7 +151,8 @@ def test_the_url_is_the_state(dashboard_server, browser):
         "&axis=position&sweep=100%2C300&sweep_step=25&refine=false"
     p = Page(browser, dashboard_server + q)
     p.wait_numbers()
-    p.wait_search("s.length > 0")
+    want = dict(urllib.parse.parse_qsl(q[1:]))
+    p.wait_search(f"Object.keys({json.dumps(want)}).every(k => new URLSearchParams(s).has(k))")
     got = dict(urllib.parse.parse_qsl(p.search()[1:]))
     assert got == dict(urllib.parse.parse_qsl(q[1:])), got
     assert "Manchester type 1 at 145 km/h" in p.pg.content() or p.pg.get_by_text("Manchester type 1 at 145 km/h",
@@ -160,21 +169,10 @@ def test_the_url_is_the_state(dashboard_server, browser):
     handle.focus()
     handle.press("ArrowRight")
     pg.wait_for_function("() => window.location.search.includes('V=255')", timeout=30_000)
-    pg.wait_for_timeout(3000)                                 # the page has finished loading since
+    wait_change(pg, "rv-delta", "", timeout=READY_MS / 1000, contains=".")   # the page has finished loading
+    pg.wait_for_timeout(500)
     assert "V=255" in pg.evaluate("window.location.search")
     pg.close()
-
-
-def test_one_theme_and_a_phone_width(dashboard_server, browser):
-    p = Page(browser, dashboard_server + "?theme=dark", width=390, height=844)
-    p.wait_numbers()
-    p.pg.get_by_text("the dashboard has one (light) theme", exact=False).first.wait_for(timeout=30_000)
-    bg = p.pg.evaluate("getComputedStyle(document.body).backgroundColor")
-    assert bg in ("rgb(255, 255, 255)", "rgba(0, 0, 0, 0)"), bg
-    h = p.pg.evaluate("() => { const s = document.querySelector('#sidebar'); return s ? s.getBoundingClientRect()"
-                      ".height : 0; }")
-    assert h <= 0.5 * 844, h                                   # the notebook stays on the screen
-    p.close()
 
 
 def test_the_html_export_opens_offline_without_errors(warm, browser, tmp_path):
