@@ -27,10 +27,10 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))   # run from a checkout, not installed
 
 import numpy as np  # noqa: E402
-import scipy.sparse.linalg as sla  # noqa: E402
 from scipy.signal import butter, sosfiltfilt, welch  # noqa: E402
 
 import railviz  # noqa: E402
+from railviz.analysis.equivalent import equivalent_track  # noqa: E402
 from railviz.engine.integrate import prepare  # noqa: E402
 from railviz.model.irregularity import generate, psd, write_profile_csv  # noqa: E402
 
@@ -75,25 +75,9 @@ def annex_a(speed: float, profile_csv: str) -> list[dict]:
     return out
 
 
-def equivalent_track(p):
-    """(K_t [N/m], M_t [kg], C_t [N s/m], f_r [Hz]) from the point receptance over a mid-line sleeper."""
-    t = p.track
-    node = int(np.argmin(abs(t.node_x - t.sleeper_x[len(t.sleeper_x) // 2])))
-    e = np.zeros(t.n_dof)
-    e[t.rail_w_dof[node]] = 1.0
-    K, M, C = t.K.tocsc(), t.M.tocsc(), t.C.tocsc()
-    H0 = sla.spsolve(K, e)[t.rail_w_dof[node]]
-    f = np.arange(40.0, 400.0, 2.0)
-    H = np.array([sla.spsolve((K - (2 * np.pi * fi) ** 2 * M + 2j * np.pi * fi * C).tocsc(), e)[t.rail_w_dof[node]]
-                  for fi in f])
-    k = int(np.argmax(abs(H)))
-    wr = 2 * np.pi * f[k]
-    return 1 / H0, (1 / H0) / wr**2, 1 / (abs(H[k]) * wr), f[k]
-
-
 def p2_check() -> list[dict]:
     sc = railviz.load_scenario("aln668").with_overrides(SMOOTH)
-    Kt, Mt, Ct, fr = equivalent_track(prepare(sc))
+    Kt, Mt, Ct, fr = equivalent_track(prepare(sc).track)
     Mu = 0.5 * sc.vehicle["wheelset_mass"]
     rows = []
     for v in (80.0, 120.0, 160.0):

@@ -11,6 +11,7 @@ import scipy.sparse.linalg as sla
 from scipy.signal import butter, sosfiltfilt, welch
 
 import railviz
+from railviz.analysis.equivalent import equivalent_track
 from railviz.config.scenario import load_scenario
 from railviz.engine.integrate import prepare
 from railviz.errors import ScenarioError, UserError
@@ -104,24 +105,6 @@ def test_measured_sine_profile_reproduces_the_corrugation(tmp_path):
     assert b.delta_dyn == pytest.approx(a.delta_dyn, abs=1e-4)
 
 
-def _equivalent_track(p):
-    """Equivalent single-degree-of-freedom track (K_t, M_t, C_t) from the rail's point receptance
-    above a mid-line sleeper: K_t = 1 / H(0), the receptance peak's frequency gives M_t =
-    K_t / omega_r^2, and its height C_t = 1 / (|H(omega_r)| omega_r)."""
-    t = p.track
-    node = int(np.argmin(abs(t.node_x - t.sleeper_x[len(t.sleeper_x) // 2])))
-    e = np.zeros(t.n_dof)
-    e[t.rail_w_dof[node]] = 1.0
-    K, M, C = t.K.tocsc(), t.M.tocsc(), t.C.tocsc()
-    H0 = sla.spsolve(K, e)[t.rail_w_dof[node]]
-    f = np.arange(40.0, 400.0, 2.0)
-    H = np.array([sla.spsolve((K - (2 * np.pi * fi) ** 2 * M + 2j * np.pi * fi * C).tocsc(), e)[t.rail_w_dof[node]]
-                  for fi in f])
-    k = int(np.argmax(abs(H)))
-    wr = 2 * np.pi * f[k]
-    return 1 / H0, (1 / H0) / wr**2, 1 / (abs(H[k]) * wr), f[k]
-
-
 def test_dipped_joint_p2_force_against_jenkins():
     """P2 of a dipped joint (total angle 2 alpha = 4 d / L = 4 mrad) against Jenkins et al. (1974,
     British Rail: Railway Engineering Journal 3(1) 2-16; the formula as commonly quoted, the paper
@@ -131,7 +114,7 @@ def test_dipped_joint_p2_force_against_jenkins():
     increment P2 - P0 agrees with Jenkins' within 30 % (measured: 1.21, 1.02, 1.18 at 80, 120,
     160 km/h) and grows with speed."""
     sc = load_scenario("aln668").with_overrides(SMOOTH)
-    Kt, Mt, Ct, fr = _equivalent_track(prepare(sc))
+    Kt, Mt, Ct, fr = equivalent_track(prepare(sc).track)
     Mu = 0.5 * sc.vehicle["wheelset_mass"]
     incs = []
     for v in (80.0, 120.0, 160.0):
