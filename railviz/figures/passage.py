@@ -1,20 +1,26 @@
-"""One passage at constant speed (a :class:`railviz.Result`): the contact forces of the four
-wheels, the deflection of the Annex A sleeper and the rail's x-t field with the wheel paths.
+"""One passage at constant speed (a :class:`railviz.Result`): the contact forces of the wheels,
+the deflection of the Annex A sleeper and the rail's x-t field with the wheel paths.
 
-:class:`PassageFigure` builds the three figures once; :meth:`PassageFigure.update` puts a new
-result into their sources (the dashboard streams every run into the same figures).
+A train of several cars has 4 wheels a car: the rearmost car's four wheels are drawn one by one
+(wheel 3, the Annex A wheel, in red), each further car's four in one colour, one legend entry a car.
+
+:class:`PassageFigure` builds the figures once; :meth:`PassageFigure.update` puts a new result into
+their sources (the dashboard streams every run into the same figures).  The zoom shows wheel 3
+over three sleeper bays in the middle of its run, or around ``focus`` (a rail x, e.g. a defect's)
+if wheel 3 passes it.
 """
 from __future__ import annotations
 
 import weakref
 
 import numpy as np
-from bokeh.models import Legend, Span
+from bokeh.models import Legend, LegendItem, Span
 
 from railviz.figures.common import ACCENT, WHEEL_COLORS, empty_source, fig, finite, line_data
 from railviz.figures.waves import WaveFigure, resample_field
 
 AXES = {"time": "time [s]", "position": "wheel position x [m]"}
+CAR_COLORS = ("#8e44ad", "#d35400", "#16a085", "#2c3e50", "#b7950b", "#7b241c")   # cars 2, 3, ... (cycled)
 
 
 class PassageFigure:
@@ -28,10 +34,13 @@ class PassageFigure:
         for i in (0, 1, 3, 2):                      # wheel 3 (the Annex A wheel) on top
             lines[i] = force.line("x", "y", source=self.force_src[i], color=WHEEL_COLORS[i],
                                   line_width=2.0 if i == 2 else 1.0, alpha=1.0 if i == 2 else 0.55)
-        # the legend above the plot, never over the data; click a wheel to hide it
-        legend = Legend(items=[(f"wheel {i + 1}", [lines[i]]) for i in range(4)], orientation="horizontal",
-                        click_policy="hide", label_text_font_size="11px", margin=0, padding=2)
-        force.add_layout(legend, "above")
+        # the cars ahead of the rearmost: one multi-line (its four wheels) a car, made when first needed
+        self.car_src, self._car_items = [], []
+        # the legend above the plot, never over the data; click a wheel (or a car) to hide it
+        self._wheel_items = [LegendItem(label=f"wheel {i + 1}", renderers=[lines[i]]) for i in range(4)]
+        self.legend = Legend(items=list(self._wheel_items), orientation="horizontal", click_policy="hide",
+                             label_text_font_size="11px", margin=0, padding=2)
+        force.add_layout(self.legend, "above")
         self.r_static = Span(location=0, dimension="width", line_color="black", line_dash="dashed", line_width=1.5)
         force.add_layout(self.r_static)
         self.static_src = empty_source("x", "y", "label")
@@ -72,11 +81,11 @@ class PassageFigure:
         """The Bokeh figures, top to bottom."""
         return self.force, self.zoom, self.sleeper, self.wave
 
-    def derived(self, res, axis: str = "time", cache=None) -> dict:
+    def derived(self, res, axis: str = "time", cache=None, focus: float | None = None) -> dict:
         """What :meth:`update` puts into the sources for ``res`` and ``axis`` (envelopes, the zoom
         window, the resampled field): computed once per result if ``cache`` (a mapping shared by
         the figures that show the same results) is given."""
-        key = (id(res), axis)
+        key = (id(res), axis, focus)
         if cache is not None:
             hit = cache.get(key)
             if hit is not None and hit[0]() is res:
@@ -84,8 +93,8 @@ class PassageFigure:
         t = finite(res.t)
         f = finite(res.contact_force) / 1e3
         out = {"force": [line_data(t if axis == "time" else res.wheel_x0[i] + res.speed_ms * t, f[:, i])
-                         for i in range(4)]}
-        out["zoom"] = self._zoom_data(res, t, f[:, 2], axis)
+                         for i in range(f.shape[1])]}
+        out["zoom"] = self._zoom_data(res, t, f[:, 2], axis, focus)
         d = finite(res.sleeper_deflection[:, 0] * 1e3)
         k = int(np.argmax(d))
         out["sleeper"] = line_data(t, d)
@@ -96,24 +105,46 @@ class PassageFigure:
             cache[key] = (weakref.ref(res), out)
         return out
 
-    def update(self, res, axis: str = "time", cache=None) -> None:
-        """Show ``res`` (a railviz.Result); forces against time or against wheel position (``axis``)."""
-        der = self.derived(res, axis, cache)
-        for src, data in zip(self.force_src, der["force"]):
+    def _cars(self, n: int) -> None:
+        """Sources and legend entries for the cars 2..n (made once; the legend lists those shown)."""
+        while len(self.car_src) < n - 1:
+            c = len(self.car_src) + 2
+            src = empty_source("xs", "ys", name=f"passage-force-car-{c}")
+            line = self.force.multi_line("xs", "ys", source=src, color=CAR_COLORS[(c - 2) % len(CAR_COLORS)],
+                                         line_width=1.0, alpha=0.6)
+            self.car_src.append(src)
+            self._car_items.append(LegendItem(label=f"car {c} (wheels {4 * c - 3}-{4 * c})", renderers=[line]))
+        self.legend.items = self._wheel_items + self._car_items[:n - 1]
+
+    def update(self, res, axis: str = "time", cache=None, focus: float | None = None) -> None:
+        """Show ``res`` (a railviz.Result); forces against time or against wheel position (``axis``);
+        the zoom around rail x ``focus`` [m] if given (and passed by wheel 3)."""
+        der = self.derived(res, axis, cache, focus)
+        forces = der["force"]
+        cars = len(forces) // 4
+        for src, data in zip(self.force_src, forces):
             src.data = data
+        self._cars(cars)
+        for c, src in enumerate(self.car_src, start=1):
+            mine = forces[4 * c:4 * c + 4]
+            src.data = {"xs": [d["x"] for d in mine], "ys": [d["y"] for d in mine]}
+        self.force.title.text = ("Wheel/rail contact force of the four wheels (wheel 3 in red)" if cars == 1 else
+                                 f"Wheel/rail contact force of the {4 * cars} wheels of {cars} cars (car 1, the "
+                                 f"rearmost, wheel by wheel; wheel 3 in red)")
         self.force.xaxis.axis_label = AXES[axis]
         r_kn = float(res.R_static) / 1e3
         self.r_static.location = r_kn
         x0 = der["t0"] if axis == "time" else float(res.wheel_x0[0])
         self.static_src.data = {"x": [x0], "y": [r_kn], "label": [f"  R_static = {r_kn:.1f} kN"]}
 
-        zoom, sleepers, x_lo, ls = der["zoom"]
+        zoom, sleepers, x_lo, ls, at_focus = der["zoom"]
         self.zoom_src.data = zoom
         self.zoom_sleepers.data = {"x": sleepers}
         self.zoom.xaxis.axis_label = AXES[axis]
         self.zoom_static.location = r_kn
         self.zoom.title.text = (f"Zoom: contact force of wheel 3 over three sleeper bays (x = {x_lo:.2f} to "
-                                f"{x_lo + 3 * ls:.2f} m; dotted: sleepers; dashed: R_static)")
+                                f"{x_lo + 3 * ls:.2f} m{', around the defect or variation' if at_focus else ''}; "
+                                "dotted: sleepers; dashed: R_static)")
 
         self.sleeper_src.data = der["sleeper"]
         tk, dk, right = der["peak"]                   # label on the left of a peak near the end
@@ -124,21 +155,23 @@ class PassageFigure:
 
         ft = self.waves.show_resampled(*der["field"])
         tt = np.array([ft[0], ft[-1]])
-        self.traj_src.data = {"xs": [list(res.wheel_x0[i] + res.speed_ms * tt) for i in range(4)],
-                              "ys": [list(tt)] * 4, "name": [f"wheel {i + 1}" for i in range(4)]}
+        nw = len(res.wheel_x0)
+        self.traj_src.data = {"xs": [list(res.wheel_x0[i] + res.speed_ms * tt) for i in range(nw)],
+                              "ys": [list(tt)] * nw, "name": [f"wheel {i + 1}" for i in range(nw)]}
         self.annex_span.location = float(res.sleeper_x[0])
 
     @staticmethod
-    def _zoom_data(res, t, f3, axis: str):
-        """Wheel 3's force at full resolution over three sleeper bays in the middle of the run, and
-        the sleepers it crosses: (line data, sleeper marks, window start [m], bay [m])."""
+    def _zoom_data(res, t, f3, axis: str, focus: float | None = None):
+        """Wheel 3's force at full resolution over three sleeper bays in the middle of the run (or
+        from the sleeper before ``focus``, if wheel 3 passes it), and the sleepers it crosses: (line
+        data, sleeper marks, window start [m], bay [m], whether the window is at ``focus``)."""
         ls = float(np.median(np.diff(res.all_sleeper_x))) if len(res.all_sleeper_x) > 1 else 0.65
         x3 = res.wheel_x0[2] + res.speed_ms * t                   # wheel 3's position [m]
-        mid = 0.5 * (x3[0] + x3[-1])
-        k = np.searchsorted(res.all_sleeper_x, mid)
+        at_focus = focus is not None and x3[0] + ls <= focus <= x3[-1] - 2 * ls
+        k = np.searchsorted(res.all_sleeper_x, focus if at_focus else 0.5 * (x3[0] + x3[-1]))
         x_lo = float(res.all_sleeper_x[min(max(k - 1, 0), len(res.all_sleeper_x) - 1)])
         sel = (x3 >= x_lo) & (x3 <= x_lo + 3 * ls)
         xs = t[sel] if axis == "time" else x3[sel]
         crossed = [s for s in res.all_sleeper_x if x_lo <= s <= x_lo + 3 * ls]
         marks = [float((s - res.wheel_x0[2]) / res.speed_ms) if axis == "time" else float(s) for s in crossed]
-        return line_data(xs, f3[sel]), marks, x_lo, ls
+        return line_data(xs, f3[sel]), marks, x_lo, ls, at_focus
