@@ -364,3 +364,99 @@ def test_the_warm_up_says_when_it_is_done(monkeypatch, caplog):
     msgs = [r.getMessage() for r in caplog.records]
     assert len(msgs) == 4 * len(app.WARM_VEHICLES) + 1 and msgs[-1].startswith(WARM_DONE)
     assert any(m.startswith(f"{WARM_READY} aln668 sweep ") for m in msgs[:-1])
+
+
+# -- rail head, train and track variation chosen in the sidebar ------------------------------------------
+
+# The Annex A sleeper of the paper's 64.45 m line (sleepers at 0.05 + 0.65 k m): nearest the midpoint of
+# ALN668's wheel 4 start, 1 + 2 (7.975 + 1.225) = 19.4 m, and the line's end: (19.4 + 64.45) / 2 = 41.925
+# m -> sleeper 64 at 41.65 m.  Three cars 5 m apart: the line is 3 x 2 x (18.4 + 5) m = 140.4 m longer
+# (204.85 m), the leading wheel starts at 19.4 + 2 x 23.4 = 66.2 m: midpoint 135.525 m -> sleeper 208 at 135.25 m.
+ANNEX = {1: (64, 41.65), 3: (208, 135.25)}
+
+
+def _inputs(**kw):
+    return dict(SessionModel().inputs(), **kw)
+
+
+def test_each_rail_head_becomes_its_scenario_overrides_at_the_annex_a_sleeper():
+    base = SessionModel.scenario_for(_inputs())
+    assert base.excitation == SessionModel.scenario_for(_inputs(rail_head="none")).excitation
+    assert base.excitation["irregularity_psd"] == "none" and base.excitation["joint_depth"] == 0.0
+    for cars, (_, x) in ANNEX.items():
+        joint = SessionModel.scenario_for(_inputs(rail_head="joint", cars=cars)).excitation
+        assert (joint["joint_depth"], joint["joint_length"]) == (2e-3, 2.0)
+        assert joint["joint_position"] == pytest.approx(x)
+        squat = SessionModel.scenario_for(_inputs(rail_head="squat", cars=cars)).excitation
+        assert squat["defect_position"] == pytest.approx(x) and squat["defect_points"].count(":") == 5
+    rnd = SessionModel.scenario_for(_inputs(rail_head="random", irregularity_class="fra4", irregularity_seed=7))
+    e = rnd.excitation
+    assert (e["irregularity_psd"], e["irregularity_seed"]) == ("fra4", 7)
+    assert (e["irregularity_min_wavelength"], e["irregularity_max_wavelength"]) == (1.0, 25.0)
+    assert SessionModel.scenario_for(_inputs(rail_head="random", irregularity_seed=8)).digest() != rnd.digest()
+    # class and seed apply to the random irregularity only: with another rail head they change nothing
+    assert SessionModel.scenario_for(_inputs(irregularity_class="fra1", irregularity_seed=5)).digest() == base.digest()
+    flat = SessionModel.scenario_for(_inputs(rail_head="flat")).excitation
+    turn = 2 * np.pi * paper_scenario("aln668").vehicle["wheel_radius"]
+    assert (flat["flat_length"], flat["flat_wheel"]) == (0.05, 3)
+    k = (41.65 - flat["flat_position"]) / turn                   # it hits the rail at the Annex A sleeper ...
+    assert k == pytest.approx(round(k), abs=1e-9) and round(k) >= 1
+    assert 16.95 + 0.05 <= flat["flat_position"] < 16.95 + 0.05 + turn   # ... and from wheel 3's start on
+
+
+def test_cars_and_track_variations_become_their_scenario_overrides():
+    assert SessionModel.scenario_for(_inputs(cars=3)).consist["cars"] == 3
+    uniform = SessionModel.scenario_for(_inputs()).zone
+    assert uniform["end"] == uniform["start"] and all(uniform[f"{k}_sleepers"] == "" for k in
+                                                      ("pad_stiffness", "ballast_stiffness"))
+    for cars, (i, x) in ANNEX.items():
+        soft = SessionModel.scenario_for(_inputs(track_variation="soft spot", cars=cars)).zone
+        assert soft["ballast_stiffness_sleepers"] == f"{i - 2}:0.5 {i - 1}:0.3 {i}:0.3 {i + 1}:0.3 {i + 2}:0.5"
+        ramp = SessionModel.scenario_for(_inputs(track_variation="transition", cars=cars)).zone
+        assert ramp["start"] == pytest.approx(x + 5.0) and ramp["transition_length"] == 10.0
+        assert ramp["ballast_stiffness_factor"] == ramp["subgrade_stiffness_factor"] == 3.0
+        assert ramp["pad_stiffness_factor"] == 1.0 and ramp["end"] > 500.0
+
+
+def test_the_choices_reach_the_run_and_show_in_its_outputs():
+    """At 250 km/h on the smooth Table 1 track: the recorded sleeper is the one the choices were
+    placed at; a dipped joint or a soft spot there deflects it more, the transition's stiffer
+    support less; the flat wheel 3 hits hard and the other wheels hardly notice; 2 cars: 8 wheels."""
+    runs = {k: SessionModel.compute(_inputs(**kw)) for k, kw in {
+        "smooth": {}, "joint": {"rail_head": "joint"}, "soft": {"track_variation": "soft spot"},
+        "ramp": {"track_variation": "transition"}, "flat": {"rail_head": "flat"}}.items()}
+    smooth = runs["smooth"]
+    assert int(smooth.sleeper_index[0]) == 64 and float(smooth.sleeper_x[0]) == pytest.approx(41.65)
+    assert runs["joint"].z_sl > 1.3 * smooth.z_sl and runs["joint"].delta_dyn > smooth.delta_dyn
+    assert runs["soft"].z_sl > 1.5 * smooth.z_sl
+    assert runs["ramp"].z_sl < 0.8 * smooth.z_sl
+    f = runs["flat"].contact_force
+    assert f[:, 2].max() > 2 * smooth.R_static and f[:, 0].max() < 1.25 * smooth.R_static
+    two = SessionModel.compute(_inputs(speed_kmh=FAST, cars=2))
+    assert two.contact_force.shape[1] == 8 and two.vehicle.shape[1] == 20
+
+
+def test_the_receptance_and_the_sweep_depend_on_what_they_should():
+    """The receptance is of one car on a smooth rail head: the rail head, the number of cars and the
+    speed do not change it, a track variation does; the sweep's key changes with all of them."""
+    from railviz.dashboard.critical import sweep_key, sweep_request
+    from railviz.dashboard.receptance import ReceptanceView, receptance_key
+
+    def rkey(**kw):
+        return receptance_key(SessionModel.receptance_scenario_for(_inputs(**kw)), "midspan")
+
+    def skey(**kw):
+        return sweep_key(*sweep_request(dict(SessionModel().settings(), **kw)))
+
+    plain = rkey()
+    assert plain == receptance_key(paper_scenario("aln668").smooth_rail(), "midspan")
+    for kw in ({"rail_head": "joint"}, {"rail_head": "random"}, {"cars": 3}, {"smooth": False}, {"speed_kmh": 300.0},
+               {"rail_head": "flat", "cars": 2}):
+        assert rkey(**kw) == plain, kw
+    assert rkey(track_variation="soft spot") != plain and rkey(track_variation="soft spot", cars=3) == rkey(
+        track_variation="soft spot")
+    assert set(ReceptanceView.DEPENDS) == {"vehicle", "pad_stiffness", "ballast_stiffness", "dt", "elements_per_bay",
+                                           "track_variation"}
+    keys = {skey(**kw) for kw in ({}, {"rail_head": "joint"}, {"cars": 2}, {"track_variation": "soft spot"},
+                                 {"rail_head": "random", "irregularity_seed": 3})}
+    assert len(keys) == 5

@@ -5,6 +5,7 @@ forward, exports carry the settings."""
 from __future__ import annotations
 
 import threading
+import urllib.parse
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -210,3 +211,66 @@ def test_describe_changes_names_units():
     b = dict(a, vehicle="manchester1", pad_stiffness=300.0)
     s = describe_changes(a, b)
     assert "Vehicle ALN668 → Manchester type 1" in s and "Pad stiffness k_p 170 → 300 MN/m" in s
+
+
+def test_rail_head_train_and_track_from_a_link_round_trip_and_old_links_still_work():
+    """The new settings round-trip through the URL; an old link's smooth=false still means the
+    paper's corrugation (on a plain rail head, one car, a uniform track); a bad value of each new
+    setting is refused by name, value and what is allowed, and the setting keeps its value."""
+    from railviz.dashboard.app import url_query, url_state
+
+    m = SessionModel()
+    assert m.apply_state({"rail_head": "random", "irregularity_class": "fra5", "irregularity_seed": "12",
+                          "cars": "3", "track_variation": "soft spot"}) == []
+    q = url_query(m)
+    for part in ("rail=random", "class=fra5", "seed=12", "cars=3", "track=soft+spot"):
+        assert part in q, q
+    args = {k: [urllib.parse.unquote_plus(v).encode()] for k, v in (kv.split("=") for kv in q[1:].split("&"))}
+    state, unknown = url_state(args)
+    other = SessionModel()
+    assert unknown == [] and other.apply_state(state) == [] and other.settings() == m.settings()
+    assert other.scenario().digest() == m.scenario().digest()
+
+    old = SessionModel()
+    state, unknown = url_state({"smooth": [b"false"], "V": [b"200"]})
+    assert unknown == [] and old.apply_state(state) == []
+    sc = old.scenario()
+    assert sc.settings["corrugation_amplitude"] == pytest.approx(2.5e-5)
+    assert (old.rail_head, old.cars, old.track_variation) == ("none", 1, "uniform")
+    assert sc.excitation["joint_depth"] == 0.0 and sc.consist["cars"] == 1 and sc.zone["end"] == sc.zone["start"]
+
+    bad = SessionModel()
+    msgs = bad.apply_state({"rail_head": "crack", "irregularity_class": "fra9", "irregularity_seed": "1.5",
+                            "cars": "9", "track_variation": "bridge"})
+    assert len(msgs) == 5
+    for want in ("Irregularity or defect = crack refused: must be one of none, random, joint, squat, flat; "
+                 "in effect: none",
+                 "Track class = fra9 refused: must be one of fra1, fra2, fra3, fra4, fra5, "
+                 "fra6, ger-low, ger-high; in effect: German, low interference",
+                 "Seed of the random profile = 1.5 refused: must be a whole number",
+                 "Cars = 9 is outside the allowed range 1 to 5; in effect: 1",
+                 "Track variation = bridge refused: must be one of uniform, soft spot, transition"):
+        assert any(x.startswith(want) for x in msgs), (want, msgs)
+    assert bad.settings() == SessionModel().settings()
+
+
+def test_a_rail_head_or_train_change_is_named_and_marks_the_passage():
+    from railviz.dashboard.export import file_stem
+    from railviz.dashboard.passage import PassageView
+
+    a = SessionModel().inputs()
+    s = describe_changes(a, dict(a, rail_head="joint", cars=2, track_variation="soft spot"))
+    assert "Irregularity or defect none → dipped joint" in s and "Cars 1 → 2" in s
+    assert "Track variation uniform → soft spot" in s
+    assert file_stem(dict(a, rail_head="joint", cars=2, track_variation="soft spot"), "0123456789") == \
+        "railviz-aln668-250kmh-smooth-joint-2cars-soft-spot-01234567"
+    m = SessionModel(speed_kmh=FAST)
+    assert m.run(), m.error
+    view = PassageView(model=m, figures=False)
+    shown = m.result
+    m.rail_head = "joint"                                # no run yet: the numbers shown are the earlier ones
+    assert view.stale and "Irregularity or defect none → dipped joint" in view.notice.object
+    assert m.result is shown
+    assert m.run(), m.error
+    assert not view.stale and "dipped joint 2 mm deep over 2 m" in view.info.object
+    assert "x = 41.65 m" in view.info.object

@@ -69,8 +69,9 @@ if (st.q !== undefined && window.location.search !== st.q) {
 """
 URL_KEYS = {"vehicle": "vehicle", "speed_kmh": "V", "pad_stiffness": "kp", "ballast_stiffness": "kb",
             "corrugation_amplitude": "a", "corrugation_wavelength": "lam", "smooth": "smooth", "dt": "dt",
-            "elements_per_bay": "epb", "excitation": "exc", "axis": "axis", "sweep_range": "sweep",
-            "sweep_step": "sweep_step", "refine": "refine"}
+            "elements_per_bay": "epb", "rail_head": "rail", "irregularity_class": "class",
+            "irregularity_seed": "seed", "cars": "cars", "track_variation": "track", "excitation": "exc",
+            "axis": "axis", "sweep_range": "sweep", "sweep_step": "sweep_step", "refine": "refine"}
 
 INTRO = """
 # Why does a train/track system have a critical speed?
@@ -122,10 +123,10 @@ def _warm():
         first.append((f"{vehicle} run", lambda i=inputs: RUNS.run(SessionModel.scenario_for(i), i["speed_kmh"],
                                                                   pin=True)))
         first.append((f"{vehicle} receptance", lambda i=inputs: receptance_job(
-            SessionModel.scenario_for(i), "midspan", pin=True).future.result()))
+            SessionModel.receptance_scenario_for(i), "midspan", pin=True).future.result()))
         later.append((f"{vehicle} sweep", lambda st=settings: sweep_job(*sweep_request(st), pin=True).future.result()))
         later.append((f"{vehicle} on-sleeper receptance", lambda i=inputs: receptance_job(
-            SessionModel.scenario_for(i), "on-sleeper", pin=True).future.result()))
+            SessionModel.receptance_scenario_for(i), "on-sleeper", pin=True).future.result()))
     t0 = time.perf_counter()
     for label, step in first + later:
         try:

@@ -4,6 +4,8 @@ Every widget is made from the model's declarations (``from_param``) and linked b
 steps and labels (with units) come from the model, so they are declared once.  Sliders write on
 release (``value_throttled``), not while dragging; the model writes back (reset, presets, URL).
 The vehicle is chosen from the fixed list of vehicle files: the browser cannot name a path.
+Widgets that do not apply are disabled: the corrugation's on a smooth rail, the track class and
+seed unless the rail head has a random irregularity.
 
 The time step is typed: a text box showing the value in scientific notation (6e-5).  What is
 typed goes through :meth:`SessionModel.apply_state` like a link's values: refused with a
@@ -17,10 +19,15 @@ import panel as pn
 import param
 
 from railviz.dashboard.runtime import notify
-from railviz.dashboard.session import SessionModel, format_dt
+from railviz.dashboard.session import RANDOM_BAND_M, SessionModel, format_dt
 
 SLIDERS = ("speed_kmh", "pad_stiffness", "ballast_stiffness", "corrugation_amplitude", "corrugation_wavelength",
-           "elements_per_bay")
+           "irregularity_seed", "elements_per_bay")
+SELECTS = ("vehicle", "rail_head", "irregularity_class", "track_variation")
+# widgets that apply only to some settings: {widget: (setting, the values it applies to)}
+APPLIES = {"corrugation_amplitude": ("smooth", (False,)), "corrugation_wavelength": ("smooth", (False,)),
+           "irregularity_class": ("rail_head", ("random",)), "irregularity_seed": ("rail_head", ("random",))}
+HEADING = dict(margin=(10, 5, 0, 5))
 NOTE = {"font-size": "12px", "opacity": "0.75"}
 
 
@@ -34,9 +41,12 @@ class Controls(pn.viewable.Viewer):
         super().__init__(**params)
         m = self.model
         wide = dict(sizing_mode="stretch_width")
-        self.widgets = {"vehicle": pn.widgets.Select.from_param(m.param.vehicle, **wide),
-                        "smooth": pn.widgets.Checkbox.from_param(m.param.smooth),
-                        "dt": self._dt_input(**wide)}
+        self.widgets = {key: pn.widgets.Select.from_param(m.param[key], **wide) for key in SELECTS}
+        lo, hi = m.param.cars.bounds
+        self.widgets |= {"smooth": pn.widgets.Checkbox.from_param(m.param.smooth),
+                         "cars": pn.widgets.RadioButtonGroup.from_param(m.param.cars, options=list(range(lo, hi + 1)),
+                                                                        color="light", **wide),
+                         "dt": self._dt_input(**wide)}
         for key in SLIDERS:
             kind = pn.widgets.IntSlider if isinstance(m.param[key], param.Integer) else pn.widgets.FloatSlider
             fmt = {"format": "0.000"} if key == "corrugation_amplitude" else {}
@@ -46,12 +56,12 @@ class Controls(pn.viewable.Viewer):
         self.paper_button = pn.widgets.Button(label="The paper's exact settings (aliased corrugation)",
                                               color="light", **wide)
         self.paper_button.on_click(lambda *_: m.preset("paper"))
-        m.param.watch(self._smooth, "smooth")
-        self._smooth()
+        m.param.watch(self._applies, sorted({key for key, _ in APPLIES.values()}))
+        self._applies()
 
-    def _smooth(self, *_):
-        for k in ("corrugation_amplitude", "corrugation_wavelength"):
-            self.widgets[k].disabled = self.model.smooth
+    def _applies(self, *_):
+        for widget, (key, values) in APPLIES.items():
+            self.widgets[widget].disabled = getattr(self.model, key) not in values
 
     def _dt_input(self, **kw):
         """A text box for dt, in scientific notation, linked both ways to the model."""
@@ -77,10 +87,15 @@ class Controls(pn.viewable.Viewer):
                                             "(a corrugation needs ≥ 10 steps per wavelength).", styles=NOTE),
                            title="Advanced (numerics)", collapsed=True, sizing_mode="stretch_width")
         return pn.Column(
-            w["vehicle"], w["speed_kmh"],
-            pn.pane.Markdown("**Track** (Table 1)", margin=(10, 5, 0, 5)), w["pad_stiffness"], w["ballast_stiffness"],
-            pn.pane.Markdown("**Rail head**", margin=(10, 5, 0, 5)), w["smooth"], w["corrugation_amplitude"],
-            w["corrugation_wavelength"],
+            pn.pane.Markdown("**Train**", **HEADING), w["vehicle"], w["speed_kmh"],
+            pn.pane.Markdown("Cars", margin=(0, 10, -8, 10)), w["cars"],
+            pn.pane.Markdown("**Track** (Table 1)", **HEADING), w["pad_stiffness"], w["ballast_stiffness"],
+            w["track_variation"],
+            pn.pane.Markdown("**Rail head**", **HEADING), w["smooth"], w["corrugation_amplitude"],
+            w["corrugation_wavelength"], w["rail_head"], w["irregularity_class"], w["irregularity_seed"],
+            pn.pane.Markdown("Defects and track variations sit at the Annex A sleeper, which every wheel "
+                             f"passes; the random profile has wavelengths {RANDOM_BAND_M[0]:g} to "
+                             f"{RANDOM_BAND_M[1]:g} m.", styles=NOTE),
             advanced, self.reset_button, self.paper_button,
             pn.pane.Markdown("The page opens on a smooth rail, whose numbers are converged in dt and mesh. "
                              "The paper's 5 mm corrugation is not resolved by its time step (aliased).",

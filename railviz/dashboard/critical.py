@@ -267,7 +267,7 @@ class CriticalSpeedView(pn.viewable.Viewer):
         self._mark()
 
     def _show_job(self, job, settings):
-        sc = SessionModel.scenario_for({k: settings[k] for k in SessionModel.INPUTS})
+        sc = SessionModel.receptance_scenario_for({k: settings[k] for k in SessionModel.INPUTS})
         self.show(job.result, prediction_for(sc), key=job.key, settings=settings)
         if self.prediction is None:                   # the receptance of this scenario is on its way
             rjob = RECEPTANCES.get(receptance_key(sc, "midspan"))

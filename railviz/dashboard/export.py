@@ -45,11 +45,17 @@ def settings_rows(settings: dict, digest: str | None = None) -> list[tuple[str, 
 
 
 def file_stem(settings: dict, digest: str) -> str:
-    """'railviz-aln668-250kmh-smooth-1a2b3c4d' (the vehicle is a file name: letters, digits, _ -)."""
+    """'railviz-aln668-250kmh-smooth-1a2b3c4d' (the vehicle is a file name: letters, digits, _ -),
+    with the irregularity or defect, the cars and the track variation when chosen
+    ('railviz-aln668-250kmh-smooth-joint-3cars-soft-spot-1a2b3c4d')."""
     surface = "smooth" if settings.get("smooth") else "corrugated"
     v = str(settings.get("vehicle", "run"))
     v = "".join(c for c in v if c.isalnum() or c in "_-")[:40] or "vehicle"
-    return f"railviz-{v}-{format_value('speed_kmh', settings.get('speed_kmh', 0))}kmh-{surface}-{digest[:8]}"
+    rail, cars, track = settings.get("rail_head", "none"), settings.get("cars", 1), settings.get("track_variation",
+                                                                                              "uniform")
+    extra = [rail] * (rail != "none") + [f"{cars}cars"] * (cars != 1) + [track] * (track != "uniform")
+    tags = "".join(f"-{t.replace(' ', '-')}" for t in extra)
+    return f"railviz-{v}-{format_value('speed_kmh', settings.get('speed_kmh', 0))}kmh-{surface}{tags}-{digest[:8]}"
 
 
 def csv_file(result, settings: dict | None = None, digest: str | None = None) -> io.BytesIO:

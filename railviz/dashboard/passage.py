@@ -14,7 +14,7 @@ from cachetools import LRUCache
 
 from railviz.dashboard.runtime import in_server
 from railviz.dashboard.safe import esc
-from railviz.dashboard.session import SessionModel, describe_changes, vehicle_label
+from railviz.dashboard.session import SessionModel, describe_changes, describe_placement, vehicle_label
 from railviz.figures.passage import AXES, PassageFigure
 
 # the figures' source data of a run (envelopes, image), computed once for all sessions showing it
@@ -82,20 +82,27 @@ class PassageView(pn.viewable.Viewer):
         res = self.model.result
         if res is None:
             return
+        shown = self.model.result_inputs
         if self.figure is not None:
-            self.figure.update(res, self.model.axis, cache=FIGURE_DATA)
+            focus = SessionModel.focus_x(shown) if shown is not None else None
+            self.figure.update(res, self.model.axis, cache=FIGURE_DATA, focus=focus)
             if not self.plots.objects:
                 self.plots.objects = self._panes
         v = self.values()
         self.delta.value = f"{v['delta_dyn']:.3f}"
         self.zsl.value = f"{v['z_sl_mm']:.3f} mm"
         self.fmax.value = f"{v['fmax_kN']:.1f} kN"
-        notes = [esc(f"{vehicle_label(res.scenario)} at {res.speed_kmh:g} km/h: {res.n_steps} steps of {res.dt:g} s, "
+        cars = res.contact_force.shape[1] // 4
+        train = vehicle_label(res.scenario) if cars == 1 else f"{cars} × {vehicle_label(res.scenario)}"
+        notes = [esc(f"{train} at {res.speed_kmh:g} km/h: {res.n_steps} steps of {res.dt:g} s, "
                      f"{res.n_dof} DOF, computed in {res.wall_s:.2f} s.")]
+        placed = describe_placement(shown) if shown is not None else ""
+        if placed:
+            notes.append(esc(placed))
         if res.contact_loss:
             notes.append("**The wheels lost contact** at some instant (force 0).")
         notes += [f"⚠ {esc(w)}" for w in res.warnings]
-        if res.warnings and any("under-resolved" in w for w in res.warnings):
+        if any(w.startswith("corrugation under-resolved") for w in res.warnings):
             notes.append("⚠ **What you see of the corrugation is an aliasing artefact**: the wheel moves "
                          f"{res.speed_ms * res.dt * 1e3:.1f} mm per time step, so the time step cannot follow a "
                          "corrugation this short; its effect on the forces (and on δ_dyn) changes with dt. "

@@ -3,8 +3,10 @@ alone for comparison, the mode list and an animation of the dominant mode (Figs.
 
 The plots are a :class:`railviz.figures.receptance.ReceptanceFigure`, built once; the data is a
 :class:`railviz.figures.receptance.ReceptanceFigureData` (from :mod:`railviz.analysis.receptance`),
-computed in the background when the vehicle, the track or the numerics change (a few seconds),
-shared between sessions (a module-level :class:`JobRegistry`); independent of speed and corrugation.
+computed in the background when the vehicle, the track (its variation included) or the numerics
+change (a few seconds), shared between sessions (a module-level :class:`JobRegistry`).  A receptance
+is of one car on a smooth rail head (:meth:`SessionModel.receptance_scenario_for`): the speed, the
+corrugation, the irregularity or defect and the number of cars do not restart it.
 """
 from __future__ import annotations
 
@@ -42,7 +44,7 @@ def prediction_for(scenario) -> SweepPrediction | None:
     """The prediction from the finished midspan receptance of ``scenario``, or None: the coupled
     FRF drawn against V = 3.6 l_s f (Figs. 10/11)."""
     try:
-        job = RECEPTANCES.get((scenario.smooth_rail().digest(), "midspan"))
+        job = RECEPTANCES.get(receptance_key(scenario, "midspan"))
     except Exception:  # noqa: BLE001 - invalid settings: no prediction
         return None
     d = job.result if job is not None else None
@@ -90,9 +92,8 @@ class ReceptanceView(pn.viewable.Viewer):
         self.model.param.watch(self._request, [*self.DEPENDS, "excitation"])
         self._request()
 
-    # the inputs a receptance depends on (not the speed, not the rail head)
-    DEPENDS = [k for k in SessionModel.INPUTS if k not in ("speed_kmh", "corrugation_amplitude",
-                                                            "corrugation_wavelength", "smooth")]
+    # the inputs a receptance depends on (not the speed, the rail head or the number of cars)
+    DEPENDS = [k for k in SessionModel.INPUTS if k not in SessionModel.NOT_RECEPTANCE]
 
     @property
     def excitation(self) -> str:
@@ -100,7 +101,7 @@ class ReceptanceView(pn.viewable.Viewer):
 
     def current_key(self):
         try:
-            return receptance_key(self.model.scenario(), self.model.excitation)
+            return receptance_key(SessionModel.receptance_scenario_for(self.model.inputs()), self.model.excitation)
         except Exception:  # noqa: BLE001 - invalid settings
             return None
 
@@ -118,7 +119,7 @@ class ReceptanceView(pn.viewable.Viewer):
 
     def _request(self, *_):
         try:
-            sc = self.model.scenario()
+            sc = SessionModel.receptance_scenario_for(self.model.inputs())
         except Exception:  # noqa: BLE001 - invalid settings: the passage reports them
             return
         job = receptance_job(sc, self.model.excitation)

@@ -10,6 +10,13 @@ link, a typed value): each value is parsed, checked against its declaration and 
 naming the setting, the value and the allowed range.  So the model never holds a value its widget
 cannot show.
 
+Besides the track's stiffnesses and the corrugation, the sidebar chooses a rail-head excitation
+(``rail_head``: a random irregularity of a track class, a dipped joint, a squat or a wheel flat),
+the number of cars and a track variation (``track_variation``: a soft spot, a transition to stiffer
+track).  They are data (:data:`RAIL_HEADS`, :data:`TRACK_VARIATIONS`: scenario overrides, one entry
+a choice) placed at the run's Annex A sleeper (:func:`placement`), so that every wheel reaches them
+and the Passage's sleeper record sees them; the run's scenario holds them like any other value.
+
 Provenance: a result is stored with the inputs it was computed for (``result_inputs``); views
 compare them with the current inputs and mark what no longer matches (:meth:`is_current`).
 
@@ -31,8 +38,15 @@ import param
 from cachetools import LRUCache
 
 from railviz.config.facts import PAPER_REFERENCE, PAPER_SWEEP_KMH, SMOOTH_RAIL
-from railviz.config.scenario import Scenario, available_vehicles, load_scenario, vehicle_label, with_vehicle_file
-from railviz.engine.run import Result, estimate, simulate
+from railviz.config.scenario import (
+    Scenario,
+    available_vehicles,
+    load_scenario,
+    parse_points,
+    vehicle_label,
+    with_vehicle_file,
+)
+from railviz.engine.run import Layout, Result, estimate, layout, simulate
 from railviz.errors import UserError
 
 LOG = logging.getLogger("railviz.dashboard")
@@ -59,6 +73,112 @@ def paper_scenario(vehicle: str = BASE_SCENARIO) -> Scenario:
 def _scenario_of(items: tuple) -> Scenario:
     inputs = dict(items)
     return paper_scenario(inputs["vehicle"]).with_overrides(SessionModel.overrides(inputs))
+
+
+# -- rail head, train and track variations: scenario overrides placed at the Annex A sleeper ----------
+# Positions (keys ending in "_position", zone.start, zone.end) are metres from the run's Annex A
+# sleeper (the train runs to +x, so wheels reach negative offsets first); "*_sleepers" values are
+# {sleeper offset from the Annex A sleeper: value} (written as "i:v ..."); the rest is SI, as is.
+RANDOM_BAND_M = (1.0, 25.0)       # m: the random irregularity's wavelengths (EN 13848's D1 band is 3-25 m)
+SQUAT_POINTS = "-0.05:0 -0.025:-0.0003 0:-0.0005 0.025:-0.0003 0.05:0"   # x:z [m]: 0.5 mm deep, 100 mm long
+RAIL_HEADS = {
+    "none": {},
+    # a random vertical irregularity: its class and seed are inputs of their own
+    "random": {"excitation.irregularity_min_wavelength": RANDOM_BAND_M[0],
+               "excitation.irregularity_max_wavelength": RANDOM_BAND_M[1]},
+    # a dipped joint or weld, 2 mm deep over 2 m (total dip angle 4 mrad: the P2 case of Jenkins et al.
+    # 1974, tests/test_excitations.py), its bottom at the Annex A sleeper
+    "joint": {"excitation.joint_depth": 2e-3, "excitation.joint_length": 2.0, "excitation.joint_position": 0.0},
+    # a squat-like short dip, 0.5 mm deep over 100 mm: smooth enough for the wheel to follow (a shorter,
+    # sharper one is bridged by the wheel and flagged)
+    "squat": {"excitation.defect_points": SQUAT_POINTS, "excitation.defect_position": 0.0},
+    # a 50 mm wheel flat (a usual removal limit) on wheel 3, the wheel whose force gives delta_dyn;
+    # it hits the rail every 2 pi R, once at the Annex A sleeper (see placement)
+    "flat": {"excitation.flat_length": 0.05, "excitation.flat_wheel": 3, "excitation.flat_position": 0.0},
+}
+RAIL_HEAD_CHOICES = {"none": "none", "random irregularity": "random", "dipped joint": "joint", "squat": "squat",
+                     "wheel flat": "flat"}
+IRREGULARITY_CLASSES = {**{f"FRA class {k}": f"fra{k}" for k in range(1, 7)},
+                        "German, low interference": "ger-low", "German, high interference": "ger-high"}
+TRACK_VARIATIONS = {
+    "uniform": {},
+    # five sleepers on poor (voided) ballast around the Annex A sleeper: k_b x 0.3, x 0.5 at the edges
+    "soft spot": {"zone.ballast_stiffness_sleepers": {-2: 0.5, -1: 0.3, 0: 0.3, 1: 0.3, 2: 0.5}},
+    # from the embankment onto stiffer track (a bridge or culvert approach): ballast and subgrade x 3,
+    # over a 10 m linear transition centred on the Annex A sleeper, to the end of the line
+    "transition": {"zone.start": 5.0, "zone.end": 1000.0, "zone.transition_length": 10.0,
+                   "zone.ballast_stiffness_factor": 3.0, "zone.subgrade_stiffness_factor": 3.0},
+}
+
+
+@lru_cache(maxsize=64)
+def site(vehicle: str, cars: int) -> Layout:
+    """Where the run of ``cars`` cars of ``vehicle`` on the paper's track puts its wheels and its
+    Annex A sleeper (the line lengthened for the train)."""
+    return layout(paper_scenario(vehicle).with_overrides({"consist.cars": int(cars)}))
+
+
+def placement(inputs: dict) -> dict:
+    """The scenario overrides of the train, rail-head and track-variation choices of ``inputs``,
+    placed at the Annex A sleeper of their run (see the conventions above :data:`RAIL_HEADS`)."""
+    out = {"consist.cars": int(inputs["cars"])}
+    chosen = {**RAIL_HEADS[inputs["rail_head"]], **TRACK_VARIATIONS[inputs["track_variation"]]}
+    if not chosen:
+        return out
+    where = site(inputs["vehicle"], int(inputs["cars"]))
+    for key, value in chosen.items():
+        if key.endswith("_position") or key in ("zone.start", "zone.end"):
+            value = where.annex_x + value
+        elif key.endswith("_sleepers"):
+            value = " ".join(f"{where.annex + i}:{v:g}" for i, v in sorted(value.items()))
+        out[key] = value
+    if inputs["rail_head"] == "random":
+        out["excitation.irregularity_psd"] = inputs["irregularity_class"]
+        out["excitation.irregularity_seed"] = int(inputs["irregularity_seed"])
+    if "excitation.flat_length" in out:      # first contact: whole turns back, just after the wheel's start
+        radius = paper_scenario(inputs["vehicle"]).vehicle["wheel_radius"]
+        turn, start = 2 * math.pi * radius, float(where.wheel_x0[out["excitation.flat_wheel"] - 1])
+        first = out["excitation.flat_position"]
+        first -= turn * math.floor((first - start - out["excitation.flat_length"]) / turn)
+        out["excitation.flat_position"] = first
+    return out
+
+
+def describe_placement(inputs: dict) -> str:
+    """What the rail-head and track-variation choices of ``inputs`` put where, in words (plain
+    text; '' for a uniform track without a defect)."""
+    o = placement(inputs)
+    ex = {k.split(".", 1)[1]: v for k, v in o.items() if k.startswith("excitation.")}
+    zone = {k.split(".", 1)[1]: v for k, v in o.items() if k.startswith("zone.")}
+    parts = []
+    head = inputs["rail_head"]
+    if head == "random":
+        parts.append(f"random irregularity, {format_value('irregularity_class', ex['irregularity_psd'])} spectrum, "
+                     f"wavelengths {ex['irregularity_min_wavelength']:g} to {ex['irregularity_max_wavelength']:g} m, "
+                     f"seed {ex['irregularity_seed']}")
+    elif head == "joint":
+        parts.append(f"dipped joint {ex['joint_depth'] * 1e3:g} mm deep over {ex['joint_length']:g} m, its bottom at "
+                     f"x = {ex['joint_position']:.2f} m")
+    elif head == "squat":
+        pts = parse_points(ex["defect_points"])
+        parts.append(f"squat {-min(z for _, z in pts) * 1e3:g} mm deep over {(pts[-1][0] - pts[0][0]) * 1e3:g} mm at "
+                     f"x = {ex['defect_position']:.2f} m")
+    elif head == "flat":
+        turn = 2 * math.pi * paper_scenario(inputs["vehicle"]).vehicle["wheel_radius"]
+        parts.append(f"{ex['flat_length'] * 1e3:g} mm wheel flat on wheel {ex['flat_wheel']}, hitting the rail every "
+                     f"{turn:.2f} m from x = {ex['flat_position']:.2f} m")
+    if zone:
+        what = [f"{k[:-len('_factor')].replace('_', ' ')} × {v:g}" for k, v in zone.items() if k.endswith("_factor")]
+        if what and "start" in zone:
+            t = zone.get("transition_length", 0.0)
+            parts.append(f"{inputs['track_variation']}: {', '.join(what)} from x = {zone['start']:.2f} m, after a "
+                         f"linear transition from x = {zone['start'] - t:.2f} m")
+        parts += [f"{inputs['track_variation']}: {k[:-len('_sleepers')].replace('_', ' ')} per sleeper "
+                  f"(index:factor) {v}" for k, v in zone.items() if k.endswith("_sleepers")]
+    if not parts:
+        return ""
+    where = site(inputs["vehicle"], int(inputs["cars"]))
+    return "; ".join(parts) + f" (the Annex A sleeper: no. {where.annex} at x = {where.annex_x:.2f} m)."
 
 
 # -- shared runs ------------------------------------------------------------------------------------
@@ -156,6 +276,16 @@ class SessionModel(param.Parameterized):
     corrugation_wavelength = param.Number(5.0, bounds=(1.0, 500.0), step=1.0,
                                           label="Corrugation wavelength λ [mm] (paper: 5)",
                                           doc="Corrugation wavelength")
+    rail_head = param.Selector(default="none", objects=RAIL_HEAD_CHOICES, label="Irregularity or defect",
+                               doc="What the wheels roll over besides the corrugation (placed at the Annex A sleeper)")
+    irregularity_class = param.Selector(default="ger-low", objects=IRREGULARITY_CLASSES,
+                                        label="Track class (random irregularity)",
+                                        doc="Spectrum of the random irregularity (ger-low: high-speed lines)")
+    irregularity_seed = param.Integer(1, bounds=(0, 99), step=1, label="Seed of the random profile",
+                                      doc="Another seed, another profile of the same spectrum")
+    cars = param.Integer(1, bounds=(1, 5), label="Cars", doc="Identical cars, 5 m apart (the line is lengthened)")
+    track_variation = param.Selector(default="uniform", objects=list(TRACK_VARIATIONS), label="Track variation",
+                                     doc="Support values that vary along the track (at the Annex A sleeper)")
     dt = param.Number(6e-5, bounds=(1e-6, 5e-4), label="Time step dt [s] (1e-6 to 5e-4; paper: 6e-5)",
                       doc="Time step of the integrator")
     elements_per_bay = param.Integer(4, bounds=(1, 12), step=1, label="Rail elements per sleeper bay (4)",
@@ -178,7 +308,11 @@ class SessionModel(param.Parameterized):
     version = param.Integer(0, doc="Incremented whenever a run finishes (success or failure)")
 
     INPUTS = ("vehicle", "speed_kmh", "pad_stiffness", "ballast_stiffness", "corrugation_amplitude",
-              "corrugation_wavelength", "smooth", "dt", "elements_per_bay")
+              "corrugation_wavelength", "smooth", "dt", "elements_per_bay", "rail_head", "irregularity_class",
+              "irregularity_seed", "cars", "track_variation")
+    # inputs a receptance does not depend on: it is of one car on a smooth rail head
+    NOT_RECEPTANCE = ("speed_kmh", "smooth", "corrugation_amplitude", "corrugation_wavelength", "rail_head",
+                      "irregularity_class", "irregularity_seed", "cars")
     VIEW = ("excitation", "axis", "sweep_range", "sweep_step", "refine")
     SETTINGS = INPUTS + VIEW
 
@@ -276,6 +410,7 @@ class SessionModel(param.Parameterized):
         }
         if inputs["smooth"]:
             out.update(SMOOTH_RAIL)
+        out.update(placement(inputs))
         return out
 
     @classmethod
@@ -286,6 +421,20 @@ class SessionModel(param.Parameterized):
 
     def scenario(self) -> Scenario:
         return self.scenario_for(self.inputs())
+
+    @classmethod
+    def receptance_scenario_for(cls, inputs: dict) -> Scenario:
+        """The system a receptance of ``inputs`` is of: one car on a smooth rail head (no corrugation,
+        no irregularity or defect) on the session's track, its variation placed as for one car."""
+        return cls.scenario_for({**inputs, **{k: cls.param[k].default for k in cls.NOT_RECEPTANCE}})
+
+    @classmethod
+    def focus_x(cls, inputs: dict) -> float | None:
+        """Rail x [m] of what ``inputs`` place on the track (a defect, a soft spot: at the Annex A
+        sleeper), for the Passage's zoom; None for a uniform track with no defect there."""
+        if inputs["rail_head"] in ("none", "random") and inputs["track_variation"] == "uniform":
+            return None
+        return site(inputs["vehicle"], int(inputs["cars"])).annex_x
 
     def is_current(self, inputs: dict | None) -> bool:
         """True if ``inputs`` (what a result was computed for) are the session's inputs now."""
@@ -412,14 +561,20 @@ def _shown(value) -> str:
 
 
 def format_value(key: str, v) -> str:
-    """A setting's value as the page shows it (dt in scientific notation)."""
+    """A setting's value as the page shows it (dt in scientific notation, a choice by its name)."""
     if key == "dt" and isinstance(v, (int, float)) and not isinstance(v, bool):
         return format_dt(v)
+    names = getattr(SessionModel.param[key], "names", None) if key in CHOICE_NAMES else None
+    if names:
+        return next((n for n, o in names.items() if o == v), str(v))
     if isinstance(v, float):
         return f"{v:g}"
     if isinstance(v, tuple):
         return ", ".join(f"{x:g}" for x in v)
     return str(v)
+
+
+CHOICE_NAMES = ("rail_head", "irregularity_class")     # choices shown by their names, not their values
 
 
 def format_dt(v: float) -> str:

@@ -16,6 +16,7 @@ from railviz.engine.integrate import integrate_many, prepare
 from railviz.engine.metrics import annex_sleeper_position, delta_dyn, z_sl
 from railviz.errors import SimulationError
 from railviz.model.excitation import bridged
+from railviz.model.layout import sleeper_layout
 from railviz.model.vehicle import start_positions
 
 MIN_STEPS_PER_WAVELENGTH = 10
@@ -168,6 +169,30 @@ def with_train(sc: Scenario) -> Scenario:
 
 def _wheels(sc: Scenario) -> np.ndarray:
     return start_positions(sc.vehicle, sc.settings, int(sc.consist["cars"]), float(sc.consist["coupling_distance"]))
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where a run puts things, from the scenario alone (nothing is assembled): the line's length
+    (lengthened for a train), the wheels at t = 0 (4 per car, from the rear), every sleeper's x and
+    the index of the Annex A sleeper (the one :func:`simulate` records in column 0) [m]."""
+
+    line_length: float
+    wheel_x0: np.ndarray
+    sleeper_x: np.ndarray
+    annex: int
+
+    @property
+    def annex_x(self) -> float:
+        return float(self.sleeper_x[self.annex])
+
+
+def layout(scenario) -> Layout:
+    """The :class:`Layout` of a run of ``scenario`` (name, path or Scenario)."""
+    sc = with_train(load_scenario(scenario))
+    length, wheels = float(sc.settings["line_length"]), _wheels(sc)
+    sx = sleeper_layout(length, sc.track["sleeper_spacing"])
+    return Layout(length, wheels, sx, int(np.argmin(np.abs(sx - annex_sleeper_position(wheels[-1], length)))))
 
 
 def travel_length(sc: Scenario) -> float:
