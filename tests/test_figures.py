@@ -168,6 +168,62 @@ def test_schematic_view_redraws_the_same_figure_for_another_vehicle():
     assert "Manchester" in fig.title.text
 
 
+def _drawn(**inputs):
+    from railviz.figures.schematic import SchematicFigure, SchematicGeometry
+
+    sc = SessionModel.scenario_for(dict(SessionModel().inputs(), **inputs))
+    return sc, SchematicFigure(SchematicGeometry.from_scenario(sc))
+
+
+def test_schematic_draws_the_cars_the_rail_head_and_the_track_variation():
+    """3 cars: 3 car bodies, 6 bogies, 12 wheels, the line 140.4 m longer; a dipped joint: a marker
+    at its bottom (the Annex A sleeper, 135.25 m) and the profile drawn through its dip; a soft spot:
+    exactly its five ballast blocks drawn softer; a wheel flat: its chord on wheel 3 and a mark
+    every 2 pi R from its first contact; a transition: the zone in the subgrade."""
+    sc, f = _drawn(cars=3, rail_head="joint", track_variation="soft spot")
+    s = f.src
+    assert len(s["body"].data["left"]) == 3 and len(s["bogies"].data["left"]) == 6
+    assert len(s["wheels"].data["x"]) == 12 and s["wheels"].data["color"].count("#c0392b") == 1
+    assert s["rail"].data["right"][0] == pytest.approx(64.45 + 140.4)
+    assert list(s["markers"].data["x"]) == [pytest.approx(135.25)] and s["markers"].data["text"] == ["dipped joint"]
+    x, y = np.asarray(s["profile"].data["x"]), np.asarray(s["profile"].data["y"])
+    assert y.min() == pytest.approx(-0.2) and x[np.argmin(y)] == pytest.approx(135.25)   # 2 mm drawn 100 x
+    assert "100 × higher" in f.note.text and "3 × ALN668" in f.figure.title.text
+    colors = s["ballast"].data["color"]
+    soft = [i for i, c in enumerate(colors) if c != "#b7a88b"]
+    assert soft == [206, 207, 208, 209, 210]
+    assert "ballast × 0.3" in s["ballast"].data["tip"][208]
+
+    one, f1 = _drawn(rail_head="flat")
+    turn = 2 * np.pi * one.vehicle["wheel_radius"]
+    hits = np.asarray(f1.src["hits"].data["x"])
+    assert np.allclose(np.diff(hits), turn) and np.min(np.abs(hits - 41.65)) < 1e-9
+    assert hits[0] == pytest.approx(one.excitation["flat_position"])
+    (cx, cy), = [(np.mean(a), np.mean(b)) for a, b in zip(f1.src["flats"].data["xs"], f1.src["flats"].data["ys"])]
+    r = one.vehicle["wheel_radius"]
+    assert np.hypot(cx - 16.95, cy - r) == pytest.approx(np.sqrt(r**2 - 0.025**2))   # a chord of wheel 3
+    assert len(f1.src["body"].data["left"]) == 1 and f1.src["markers"].data["x"] == []
+
+    _, f2 = _drawn(track_variation="transition")
+    z = f2.src["zone"].data
+    assert min(z["left"]) == pytest.approx(41.65 + 5 - 10) and max(z["alpha"]) == pytest.approx(0.45)
+    assert f2.src["profile"].data["x"] == [] and f2.src["corrugation"].data["left"] == []
+    _, f3 = _drawn(smooth=False)
+    assert len(f3.src["corrugation"].data["left"]) == 1 and "0.025 mm × 5 mm" in f3.note.text
+
+
+def test_schematic_view_follows_the_rail_head_and_the_cars():
+    from railviz.dashboard.schematic import SchematicView
+
+    model = SessionModel()
+    view = SchematicView(model=model)
+    body = view.figure.src["body"]
+    model.cars = 2
+    assert len(body.data["left"]) == 2 and view.figure.src["body"] is body
+    model.rail_head = "squat"
+    assert list(view.figure.src["markers"].data["x"]) == [pytest.approx(88.45)]   # the 2-car Annex A sleeper
+
+
 def test_passage_figure_draws_every_wheel_of_a_train():
     """Two cars: wheels 1-4 one by one, car 2's four wheels in one legend entry, 8 wheel paths; back to
     one car: the car-2 lines are emptied and leave the legend.  With a focus the zoom is there."""

@@ -85,8 +85,10 @@ CELLS = {
     "model": """## 1 · The model
 A half vehicle (car body and two bogies, each bouncing and pitching; four wheels) rolls to the right
 over one rail: a Timoshenko beam on pads, sleepers, ballast blocks and subgrade (Fig. 1 of the paper).
-Drawn to scale along the rail for the chosen vehicle.  **Wheel 3** and the **Annex A sleeper** (red)
-are where the paper reads its two outputs.  Hover over a part to name it.""",
+Drawn to scale along the rail for the chosen vehicle and number of cars, with the rail head's
+irregularity or defect (red, exaggerated vertically) and the track's variation (ballast blocks coloured
+by their support).  **Wheel 3** and the **Annex A sleeper** (red) are where the paper reads its two
+outputs.  Hover over a part to name it.""",
     "passage": """## 2 · One passage at constant speed
 The contact force of each wheel oscillates around the static load R_static: each time a wheel crosses
 a sleeper bay the support stiffness under it changes (the *sleeper-passing* excitation, f = V/l_s).
