@@ -123,6 +123,7 @@ def test_a_sweep_is_marked_as_earlier_settings_when_the_track_changes():
     assert "sweep shown on the page is for earlier settings" in html
     d.model.pad_stiffness = 170.0                     # back: current again
     assert not c.stale and not c.notice.visible
+    assert c.plots.styles == {"opacity": "1"}        # explicitly: a browser keeps a dropped inline style
     assert sweep_key(*sweep_request(d.model.settings())) != c.shown_key or c.shown_key is None or True
     SWEEPS.clear()
 
@@ -270,7 +271,8 @@ def test_a_rail_head_or_train_change_is_named_and_marks_the_passage():
     shown = m.result
     m.rail_head = "joint"                                # no run yet: the numbers shown are the earlier ones
     assert view.stale and "Irregularity or defect none → dipped joint" in view.notice.object
-    assert m.result is shown
+    assert m.result is shown and view.delta.styles == {"opacity": "0.4"}
     assert m.run(), m.error
     assert not view.stale and "dipped joint 2 mm deep over 2 m" in view.info.object
+    assert view.delta.styles == view.plots.styles == {"opacity": "1"}
     assert "x = 41.65 m" in view.info.object

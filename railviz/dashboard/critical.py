@@ -25,7 +25,7 @@ from railviz.analysis.sweep import SweepResult, paper_speeds, sweep
 from railviz.dashboard import runtime
 from railviz.dashboard.jobs import JobRegistry
 from railviz.dashboard.receptance import RECEPTANCES, prediction_for, receptance_key
-from railviz.dashboard.runtime import in_server, notify, on_session
+from railviz.dashboard.runtime import dimmed, in_server, notify, on_session
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, describe_changes, error_message
 from railviz.figures.sweep import PREDICTION_COLOR, SweepFigure, SweepPrediction
@@ -179,7 +179,7 @@ class CriticalSpeedView(pn.viewable.Viewer):
     def _mark(self):
         """The stale notice and the dimmed plots when the curves are not for these settings."""
         self.stale = self.result is not None and self.shown_key != self.current_key()
-        self.plots.styles = {"opacity": "0.4"} if self.stale else {}
+        self.plots.styles = dimmed(self.stale)
         self.notice.visible = self.stale
         if self.stale:
             diff = describe_changes(self._relevant(self.shown_settings), self._relevant(self.model.settings()))

@@ -12,7 +12,7 @@ import panel as pn
 import param
 from cachetools import LRUCache
 
-from railviz.dashboard.runtime import in_server
+from railviz.dashboard.runtime import dimmed, in_server
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, describe_changes, describe_placement, vehicle_label
 from railviz.figures.passage import AXES, PassageFigure
@@ -113,9 +113,9 @@ class PassageView(pn.viewable.Viewer):
     def _mark(self, *_):
         m = self.model
         self.stale = m.result is not None and not m.is_current(m.result_inputs)
-        self.plots.styles = {"opacity": "0.4"} if self.stale else {}
+        self.plots.styles = dimmed(self.stale)
         for w in (self.delta, self.zsl, self.fmax):
-            w.styles = {"opacity": "0.4"} if self.stale else {}
+            w.styles = dimmed(self.stale)
         if self.stale:
             diff = esc(describe_changes(m.result_inputs, m.inputs()))
             failed = bool(m.error and not m.running)

@@ -17,7 +17,7 @@ import param
 
 from railviz.dashboard import runtime
 from railviz.dashboard.jobs import JobRegistry
-from railviz.dashboard.runtime import in_server, notify, on_session
+from railviz.dashboard.runtime import dimmed, in_server, notify, on_session
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, describe_changes, error_message
 from railviz.figures.receptance import ReceptanceFigure, ReceptanceFigureData
@@ -111,7 +111,7 @@ class ReceptanceView(pn.viewable.Viewer):
 
     def _mark_stale(self):
         self.stale = self.data is not None and self.shown_key != self.current_key()
-        self.plots.styles = {"opacity": "0.4"} if self.stale else {}
+        self.plots.styles = dimmed(self.stale)
         if self.stale:
             diff = describe_changes(self._relevant(self.shown_inputs), self._relevant(self.model.settings()))
             self.status.object = ("**The receptance below is for the earlier settings** (" + esc(diff) +

@@ -118,3 +118,10 @@ def notify(message: str, level: str = "error", duration: int = 8000) -> None:
     notes = pn.state.notifications
     if notes is not None:
         getattr(notes, level)(esc_html(message), duration=duration)
+
+
+def dimmed(flag: bool) -> dict:
+    """The styles of a view's results: dimmed while they belong to earlier settings.  Undimmed is
+    an explicit opacity 1: a browser keeps an inline style that Panel's ``styles = {}`` drops
+    from the model (measured: the Passage stayed at opacity 0.4 after every change)."""
+    return {"opacity": "0.4" if flag else "1"}
