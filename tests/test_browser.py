@@ -123,11 +123,14 @@ def test_links_and_independent_sessions(server, browser):
 
 def test_a_link_with_a_value_out_of_range_is_refused_with_a_notice(server, browser):
     """?dt=0.005 (above the allowed 5e-4 s): a notification names dt, 0.005 and the range; the page
-    runs with the value in effect, which the input shows."""
+    runs with the value in effect, which the input shows.  The link's rail head and cars (a dipped
+    joint under two cars) reach the run the Passage shows."""
     errors = []
-    pg = _page(browser, server + "?dt=0.005", errors)
+    pg = _page(browser, server + "?dt=0.005&rail=joint&cars=2", errors)
     pg.get_by_text("link: " + DT_REFUSED).first.wait_for(timeout=60_000)
     _wait_change(pg, "rv-delta", "", contains=".")
+    pg.get_by_text("2 × ALN668 at 250 km/h", exact=False).first.wait_for(timeout=60_000)
+    pg.get_by_text("dipped joint 2 mm deep over 2 m", exact=False).first.wait_for(timeout=10_000)
     pg.get_by_text("Advanced (numerics)").click()
     assert pg.get_by_label("Time step dt").input_value() == "6e-5"
     assert not errors, errors
