@@ -97,9 +97,12 @@ def test_a_vehicle_label_with_markup_is_shown_as_text_on_a_phone_in_the_one_them
 
 
 def test_bad_values_in_a_link_give_a_valid_page_and_named_answers(dashboard_server, browser):
-    p = Page(browser, dashboard_server + "?V=1e6&dt=nan&epb=inf&kp=-5&a=0.0123")
+    p = Page(browser, dashboard_server + "?V=1e6&dt=nan&epb=inf&kp=-5&a=0.0123&rail=joint&cars=2")
     d = p.wait_numbers()
     assert float(NUMBER.search(d).group()) > 0                # numbers, not 0.000
+    # the link's valid rail head and cars (a dipped joint under two cars) reach the run shown
+    p.pg.get_by_text("2 × ALN668 at 250 km/h", exact=False).first.wait_for(timeout=60_000)
+    p.pg.get_by_text("dipped joint 2 mm deep over 2 m", exact=False).first.wait_for(timeout=10_000)
     for msg in ("link: Speed V = 1e+06 km/h is outside the allowed range 40 to 450 km/h",
                 "link: Time step dt = nan refused: must be a finite number",
                 "link: Rail elements per sleeper bay = inf refused",
