@@ -274,7 +274,10 @@ def _background(request, tmp_path_factory):
     if any(i.get_closest_marker("browser") for i in items) and skip_reason() is None:
         folder = tmp_path_factory.mktemp("server")
         started.server = Server(folder / "cache", folder / "server.log", warm=True,
-                                env={"RAILVIZ_SCENARIOS": str(hostile_scenarios(folder))})
+                                env={"RAILVIZ_SCENARIOS": str(hostile_scenarios(folder)),
+                                     # the pages the browser tests open first: ALN668's (a Manchester
+                                     # page's run and receptance are computed when a test asks)
+                                     "RAILVIZ_WARM": "aln668"})
     if any(i.get_closest_marker("smoke") for i in items):
         tmp = tmp_path_factory.mktemp("smoke")
         for name, (argv, out) in smoke_commands(tmp).items():

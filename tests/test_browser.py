@@ -83,10 +83,11 @@ def test_slider_vehicle_and_sweep(server, browser):
     pg.get_by_role("button", name="Reset (smooth rail, Table 1)").click()
     pg.get_by_text("ALN668 at 250 km/h").first.wait_for(timeout=30_000)
 
-    # a coarser sweep (50 km/h: its speeds lie on the default sweep's grid, so its rows come from
-    # the cache the warm-up filled): the summary line follows, with the share taken from the cache
+    # a coarser sweep without refinement (50 km/h: its speeds lie on the default sweep's grid, so its
+    # rows come from the cache the warm-up filled): the summary line follows, with the share from the cache
     step = pg.locator("select", has=pg.locator("option", has_text="50"))
     step.select_option("50")
+    pg.get_by_text("Refine around the peaks").click()       # unticked: every row from the cache
     pg.get_by_role("button", name="Run the sweep").click()
     pg.get_by_text("runs,").first.wait_for(timeout=150_000)   # the summary line "(n runs, k from the cache…)"
 

@@ -129,25 +129,6 @@ def test_bad_values_in_a_link_give_a_valid_page_and_named_answers(dashboard_serv
     p.close()
 
 
-def test_after_a_sweep_a_track_change_marks_the_sweep_as_earlier_settings(warm, browser):
-    """The default sweep is on the page when it opens (computed at start, no empty frame); change
-    the pad stiffness: the sweep section says its curves are for the earlier settings."""
-    p = Page(browser, warm)
-    p.wait_numbers()
-    p.pg.get_by_text("V_c from z_sl:", exact=False).first.wait_for(timeout=READY_MS)
-    assert p.pg.locator(".rv-sweep-stale").count() == 0 or not p.pg.locator(".rv-sweep-stale").first.is_visible()
-    kp = p.pg.locator(".noUi-handle").nth(1)                  # the pad stiffness slider
-    kp.focus()
-    for _ in range(4):
-        kp.press("ArrowRight")
-    p.pg.get_by_text("The curves below are for the earlier settings", exact=False).first.wait_for(timeout=30_000)
-    notice = p.text("rv-sweep-stale")
-    assert "Pad stiffness k_p 170 →" in notice
-    p.wait_search("s.includes('kp=')")
-    assert not [c for c in p.console if "could not set initial ranges" in c or c.startswith("error")], p.console
-    p.close()
-
-
 def test_the_url_is_the_state(dashboard_server, browser):
     """Every control round-trips; a change made while the page loads is kept; reset cleans the URL."""
     q = "?vehicle=manchester1&V=145&kp=300&kb=150&smooth=false&a=0.05&lam=50&dt=1e-4&epb=3&exc=on-sleeper" \
@@ -178,11 +159,15 @@ def test_the_url_is_the_state(dashboard_server, browser):
     pg.close()
 
 
-def test_the_html_export_opens_offline_without_errors(warm, browser, tmp_path):
+def test_the_default_page_exports_offline_then_marks_its_sweep_stale_after_a_track_change(warm, browser, tmp_path):
+    """The default sweep is on the page when it opens (computed at start, no empty frame).  "Download
+    every section (HTML)" gives a file named after the settings that opens offline without errors.
+    Then change the pad stiffness: the sweep section says its curves are for the earlier settings."""
     p = Page(browser, warm)
     p.wait_numbers()
     p.pg.get_by_text("V_c from z_sl:", exact=False).first.wait_for(timeout=READY_MS)
     p.pg.get_by_text("Coupled peak", exact=False).first.wait_for(timeout=READY_MS)
+    assert p.pg.locator(".rv-sweep-stale").count() == 0 or not p.pg.locator(".rv-sweep-stale").first.is_visible()
     with p.pg.expect_download(timeout=60_000) as dl:
         p.pg.get_by_text("Download every section (HTML)").click()
     path = tmp_path / dl.value.suggested_filename
@@ -202,5 +187,15 @@ def test_the_html_export_opens_offline_without_errors(warm, browser, tmp_path):
         assert section in text, section
     assert msgs == [], msgs                                   # offline: no missing file, no error
     ctx.close()
+
+    kp = p.pg.locator(".noUi-handle").nth(1)                  # the pad stiffness slider
+    kp.focus()
+    for _ in range(4):
+        kp.press("ArrowRight")
+    p.pg.get_by_text("The curves below are for the earlier settings", exact=False).first.wait_for(timeout=30_000)
+    notice = p.text("rv-sweep-stale")
+    assert "Pad stiffness k_p 170 →" in notice
+    p.wait_search("s.includes('kp=')")
+    assert not [c for c in p.console if "could not set initial ranges" in c or c.startswith("error")], p.console
     assert [c for c in p.console if not c.startswith("warning: [bokeh") or "initial ranges" in c] == [], p.console
     p.close()

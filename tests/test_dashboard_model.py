@@ -463,3 +463,18 @@ def test_the_receptance_and_the_sweep_depend_on_what_they_should():
     keys = {skey(**kw) for kw in ({}, {"rail_head": "joint"}, {"cars": 2}, {"track_variation": "soft spot"},
                                  {"rail_head": "random", "irregularity_seed": 3})}
     assert len(keys) == 5
+
+
+def test_the_warm_up_computes_the_vehicles_railviz_warm_names(monkeypatch, caplog):
+    """RAILVIZ_WARM chooses the vehicles warmed at start: unset, both; 'none', none; a name that is
+    not a vehicle file is left out with a warning naming it."""
+    from railviz.dashboard.app import WARM_VEHICLES, warm_vehicles
+
+    monkeypatch.delenv("RAILVIZ_WARM", raising=False)
+    assert warm_vehicles() == list(WARM_VEHICLES)
+    monkeypatch.setenv("RAILVIZ_WARM", "none")
+    assert warm_vehicles() == []
+    monkeypatch.setenv("RAILVIZ_WARM", " manchester1 , nosuch")
+    with caplog.at_level("WARNING", logger="railviz"):
+        assert warm_vehicles() == ["manchester1"]
+    assert "'nosuch', not a vehicle file" in caplog.text

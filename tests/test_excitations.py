@@ -267,11 +267,11 @@ def test_the_wheel_reaches_into_a_v_as_its_geometry_says(depth, length):
     (R sin theta > L/2, tan theta = 2 d / L), else R / cos(theta) - R (tangent to both flanks)."""
     R = 0.46
     x, z = np.array([-length / 2, 0.0, length / 2]), np.array([0.0, -depth, 0.0])
-    xg, zg, c = wheel_reach(x, z, R, step=length / 4000)
+    xg, zg, c = wheel_reach(x, z, R, step=length / 1000)
     theta = np.arctan(2 * depth / length)
     closed = (depth - (R - np.sqrt(R**2 - length**2 / 4)) if R * np.sin(theta) > length / 2
               else R / np.cos(theta) - R)
-    assert np.max(c - zg) == pytest.approx(closed, rel=0.02)
+    assert np.max(c - zg) == pytest.approx(closed, rel=0.01)      # measured within 0.12 %
     assert np.all(c >= zg - 1e-12)                            # the wheel never goes below the rail head
 
 

@@ -119,7 +119,7 @@ def _warm():
     first page's items go first."""
     base = SessionModel()
     first, later = [], []
-    for vehicle in [v for v in WARM_VEHICLES if v in vehicle_choices().values()]:
+    for vehicle in warm_vehicles():
         inputs = dict(base.inputs(), vehicle=vehicle)
         settings = dict(base.settings(), vehicle=vehicle)
         first.append((f"{vehicle} run", lambda i=inputs: RUNS.run(SessionModel.scenario_for(i), i["speed_kmh"],
@@ -139,6 +139,22 @@ def _warm():
             LOG.warning("%s %s after %.1f s", WARM_READY, label, time.perf_counter() - t0)
     LOG.warning("%s in %.1f s: the default pages of %d vehicles are ready", WARM_DONE, time.perf_counter() - t0,
                 len(first) // 2)
+
+
+def warm_vehicles() -> list[str]:
+    """The vehicle files whose default pages the warm-up computes: ``$RAILVIZ_WARM`` (names separated
+    by commas, or "none"), else WARM_VEHICLES.  A name that is not a vehicle file is left out with a
+    one-line warning naming it and the allowed names."""
+    known = list(vehicle_choices().values())
+    raw = os.environ.get("RAILVIZ_WARM")
+    if raw is None:
+        return [v for v in WARM_VEHICLES if v in known]
+    names = [] if raw.strip().lower() == "none" else [v.strip() for v in raw.split(",") if v.strip()]
+    for v in names:
+        if v not in known:
+            LOG.warning("railviz: RAILVIZ_WARM names %r, not a vehicle file: allowed %s or none", v,
+                        ", ".join(known))
+    return [v for v in names if v in known]
 
 
 WARM_READY = "railviz: warm-up: ready:"  # the server's log line after each warm-up step ("... aln668 sweep ...")
