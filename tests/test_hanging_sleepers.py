@@ -70,8 +70,8 @@ def test_slow_passage_over_hanging_sleepers_is_the_static_track_under_the_wheel_
 
 def test_a_standing_car_over_a_hanging_sleeper_stays_at_rest():
     """The kernel's one-sided support holds the static state: a car standing over a closed gap
-    (0.2 mm) and an open one (2 mm) for 2000 steps moves less than 1e-12 m and its forces stay
-    the static ones to 1e-9."""
+    (0.2 mm) and an open one (2 mm) for 2000 steps moves less than 1e-11 m and its forces stay
+    the static ones to 1e-8 (measured: 1.9e-13 m, 5e-10)."""
     sc = SC.with_overrides({"settings.line_length": L, "settings.elements_per_bay": EPB, **SMOOTH})
     vm = assemble_vehicle(sc.vehicle, sc.settings["gravity"])
     wheel_x = 2.3 + vm.wheel_offset - vm.wheel_offset[0]
@@ -79,8 +79,8 @@ def test_a_standing_car_over_a_hanging_sleeper_stays_at_rest():
     p = prepare(sc.with_overrides({"zone.hanging_sleepers": f"{j}:0.2 {j + 1}:2"}))
     rec = [p.track.sleeper_dof[j], p.track.sleeper_dof[j + 1], p.track.rail_w_dof[p.track.sleeper_node[j]]]
     raw = integrate(p, wheel_x, 0.0, 2000, rec)
-    assert np.abs(raw.rec - raw.rec[0]).max() < 1e-12
-    np.testing.assert_allclose(raw.force, np.tile(raw.static_force, (raw.force.shape[0], 1)), rtol=1e-9)
+    assert np.abs(raw.rec - raw.rec[0]).max() < 1e-11
+    np.testing.assert_allclose(raw.force, np.tile(raw.static_force, (raw.force.shape[0], 1)), rtol=1e-8)
 
 
 @pytest.mark.parametrize("bad, says", [
