@@ -83,10 +83,11 @@ def test_a_vehicle_label_with_markup_is_shown_as_text_on_a_phone_in_the_one_them
     the theme request gets a notice (one light theme), and the sidebar leaves the notebook on screen."""
     p = Page(browser, dashboard_server + "?vehicle=hostile&theme=dark", width=390, height=844)
     p.wait_numbers()
+    # the notice first: it is a toast, gone after 8 s
+    p.pg.get_by_text("the dashboard has one (light) theme", exact=False).first.wait_for(timeout=30_000)
     p.pg.get_by_text("Hostile <b>label</b> at 250 km/h", exact=False).first.wait_for(timeout=60_000)
     options = p.pg.locator("select").first.locator("option").all_inner_texts()
     assert HOSTILE_LABEL in options                          # the select shows the label as typed
-    p.pg.get_by_text("the dashboard has one (light) theme", exact=False).first.wait_for(timeout=30_000)
     bg = p.pg.evaluate("getComputedStyle(document.body).backgroundColor")
     assert bg in ("rgb(255, 255, 255)", "rgba(0, 0, 0, 0)"), bg
     h = p.pg.evaluate("() => { const s = document.querySelector('#sidebar'); return s ? s.getBoundingClientRect()"
@@ -100,14 +101,15 @@ def test_bad_values_in_a_link_give_a_valid_page_and_named_answers(dashboard_serv
     p = Page(browser, dashboard_server + "?V=1e6&dt=nan&epb=inf&kp=-5&a=0.0123&rail=joint&cars=2")
     d = p.wait_numbers()
     assert float(NUMBER.search(d).group()) > 0                # numbers, not 0.000
-    # the link's valid rail head and cars (a dipped joint under two cars) reach the run shown
-    p.pg.get_by_text("2 × ALN668 at 250 km/h", exact=False).first.wait_for(timeout=60_000)
-    p.pg.get_by_text("dipped joint 2 mm deep over 2 m", exact=False).first.wait_for(timeout=10_000)
     for msg in ("link: Speed V = 1e+06 km/h is outside the allowed range 40 to 450 km/h",
                 "link: Time step dt = nan refused: must be a finite number",
                 "link: Rail elements per sleeper bay = inf refused",
                 "link: Pad stiffness k_p = -5 MN/m is outside the allowed range 20 to 600 MN/m"):
         p.pg.get_by_text(msg, exact=False).first.wait_for(timeout=30_000)
+    # (the notices first: they are toasts, gone after 8 s) the link's valid rail head and cars, a dipped
+    # joint under two cars, reach the run shown
+    p.pg.get_by_text("2 × ALN668 at 250 km/h", exact=False).first.wait_for(timeout=60_000)
+    p.pg.get_by_text("dipped joint 2 mm deep over 2 m", exact=False).first.wait_for(timeout=10_000)
     assert "Speed V [km/h]: 250" in p.pg.get_by_text("Speed V [km/h]").first.inner_text()   # the value in effect
     p.pg.get_by_text("Advanced (numerics)").click()
     assert p.pg.get_by_label("Time step dt").input_value() == "6e-5"
