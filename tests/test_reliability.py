@@ -196,6 +196,7 @@ def test_an_unwritable_cache_warns_once_and_the_sweep_completes(tmp_path):
     lambda: railviz.receptance("aln668", impulse_N=float("inf")), lambda: railviz.receptance("aln668", duration_s=0),
     lambda: railviz.receptance("aln668", df=0), lambda: railviz.receptance("aln668", f_max=-1),
     lambda: railviz.receptance("aln668", "nowhere"), lambda: railviz.receptance("aln668", cutoff_s=float("nan")),
+    lambda: railviz.receptance("aln668", **{"consist.cars": 2}),      # a receptance is of one car
     lambda: railviz.load_scenario("/nonexistent/x.toml"),
 ])
 def test_api_misuse_raises_a_railviz_error(call):

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from railviz.analysis import frf as _frf
-from railviz.analysis.receptance import PEAK_FMIN_HZ, check_grid, direct_receptance
+from railviz.analysis.receptance import PEAK_FMIN_HZ, check_grid, direct_receptance, one_car
 from railviz.config.scenario import load_scenario
 from railviz.errors import UserError
 from railviz.model.coupled import assemble_coupled
@@ -98,6 +98,7 @@ def bay_receptance(scenario, n_positions: int = 9, f_max: float = 400.0, df: flo
             raise UserError(f"{name} = {value!r} is not allowed: must be a number > 0 (Hz)")
     check_grid(f_max, df)
     sc = load_scenario(scenario).with_overrides(overrides).smooth_rail()
+    one_car(sc)
     track = assemble_track(sc.track, sc.settings)
     b = np.linspace(0.0, 0.5, n_positions)
     w = np.full(n_positions, 1.0)

@@ -179,6 +179,13 @@ def _is_number(value) -> bool:
     return numeric and math.isfinite(value)
 
 
+def one_car(sc) -> None:
+    """Refuse a train: a receptance is the one under wheel 3 of one car (the paper's coupled model)."""
+    if int(sc.consist["cars"]) != 1:
+        raise UserError(f"consist.cars = {sc.consist['cars']} is not allowed for a receptance: it is the receptance "
+                        f"under wheel 3 of one car (the paper's coupled model); must be 1")
+
+
 def receptance(scenario, excitation: str = "midspan", vehicle: bool = True, cutoff_s: float | None = None, *,
                duration_s: float | None = None, impulse_N: float = 1000.0, decay_factor: float = 0.01,
                f_max: float | None = None, df: float | None = None, field_every: int = 5, max_steps=None,
@@ -212,6 +219,7 @@ def receptance(scenario, excitation: str = "midspan", vehicle: bool = True, cuto
     if not (isinstance(field_every, int) and not isinstance(field_every, bool) and field_every >= 1):
         raise UserError(f"field_every = {field_every!r} is not allowed: must be a whole number >= 1")
     sc = load_scenario(scenario).with_overrides(overrides).smooth_rail()
+    one_car(sc)
     s = sc.settings
     dt = s["dt"]
     duration = duration_s if duration_s is not None else (0.5 if vehicle else 0.1)
