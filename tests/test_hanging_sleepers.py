@@ -112,3 +112,20 @@ def test_hanging_sleepers_from_a_scenario_file_equal_the_override(tmp_path):
     np.testing.assert_array_equal(a.contact_force, b.contact_force)
     assert list(sound.sleeper_index) == [64]
     assert a.z_sl > 2 * sound.z_sl
+
+
+def test_the_static_start_over_sixteen_wide_gaps_at_the_line_end_is_not_refused_as_a_sagging_vehicle():
+    """Sleepers 0..15 hang with 20 mm gaps under the rear bogie: with every gap open (the active
+    set's first round) the rail end is a 9 m cantilever and the car 'sags' metres, but the settled
+    state (the first sleepers closed, the rail 20 mm down) is a sound static start; the suspension
+    check applies to that state only (it refused the run, blaming the suspension)."""
+    s = dict(SC.settings, line_length=L, elements_per_bay=EPB)
+    vm = assemble_vehicle(SC.vehicle, s["gravity"])
+    wheel_x = 1.0 + vm.wheel_offset - vm.wheel_offset[0]
+    tm = assemble_track(TRACK, s, zone=zone(" ".join(f"{i}:20" for i in range(16))))
+    ut, uv, F, _ = static_state(tm, vm, wheel_x, s["hertz_coefficient"], np.zeros(4))
+    sd, bd = tm.hang_dofs
+    closed = ut[sd] - ut[bd] > tm.hang_gap
+    assert closed[0] and not closed[-1]
+    np.testing.assert_allclose(F, vm.static_wheel_load, rtol=1e-9)
+    assert 0.015 < ut[tm.rail_w_dof].max() < 0.025

@@ -184,16 +184,17 @@ def static_state(track: TrackModel, vehicle: VehicleModel, wheel_x, kh: float, r
         K = (track.K + E @ sp.diags(k) @ E.T).tocsc()
         load = E @ (k * track.hang_gap)
         out = static_equilibrium(track, vehicle, wheel_x, kh, rough, sla.splu(K) if closed.any() else static_lu,
-                                 track_load=load)
+                                 track_load=load, check_sag=False)    # a round's open supports may not hold
         now = out[0][sd] - out[0][bd] > track.hang_gap
         if np.array_equal(now, closed):
+            refuse_sagging(vehicle, out[1])
             return out
         closed = now
     raise SimulationError("the static state with zone.hanging_sleepers did not settle; check their gaps")
 
 
 def static_equilibrium(track: TrackModel, vehicle: VehicleModel, wheel_x, kh: float, rough, static_lu=None,
-                       track_load=None):
+                       track_load=None, check_sag=True):
     """Static equilibrium of vehicle on track with Hertz contact.
 
     The vehicle is condensed onto its wheels (F = F0 - S z: wheel loads as a function of the wheel
@@ -201,7 +202,8 @@ def static_equilibrium(track: TrackModel, vehicle: VehicleModel, wheel_x, kh: fl
     four contact equations F = K_H (z - w + r)^1.5 are solved by Newton's method.  ``w`` includes
     the rail's local deflection inside the loaded element (as in the time loop); ``w_0`` is the
     rail's deflection under ``track_load`` (n,) [N] (a force fixed on the track: None, none).
-    ``static_lu`` factors K (default: track.K).
+    ``static_lu`` factors K (default: track.K).  ``check_sag``: refuse a vehicle sagging more than
+    MAX_STATIC_SAG on its suspension (:func:`refuse_sagging`).
     Returns (u_track [m], u_vehicle [m, rad], contact forces [N], compressions [m]).
     """
     lu = static_lu if static_lu is not None else sla.splu(track.K.tocsc())
@@ -241,12 +243,19 @@ def static_equilibrium(track: TrackModel, vehicle: VehicleModel, wheel_x, kh: fl
     uv = np.zeros(Kv.shape[0])
     uv[W] = z
     uv[I] = KII_inv @ (f[I] - Kv[np.ix_(I, W)] @ z)
-    sag = float(np.max(np.abs(uv[vehicle.body_dof] - z.mean())))
+    if check_sag:
+        refuse_sagging(vehicle, uv)
+    return KtP @ F + u0, uv, F, delta
+
+
+def refuse_sagging(vehicle: VehicleModel, uv: np.ndarray) -> None:
+    """Refuse a static state whose bodies and bogies sit more than MAX_STATIC_SAG below the mean of
+    the wheels (a suspension too soft for the masses)."""
+    sag = float(np.max(np.abs(uv[vehicle.body_dof] - uv[vehicle.wheel_dof].mean())))
     if sag > MAX_STATIC_SAG:
         raise SimulationError(
             f"the vehicle sags {sag:.3g} m on its suspension under its own weight (more than {MAX_STATIC_SAG:g} m): "
             f"vehicle.primary_stiffness / vehicle.secondary_stiffness are too soft for its masses")
-    return KtP @ F + u0, uv, F, delta
 
 
 @lru_cache(maxsize=16)
