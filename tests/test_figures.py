@@ -152,6 +152,21 @@ def test_plot_explain_saves_the_explain_figure(tmp_path, fake, capsys):
     assert len(source(doc, "sweep-z_sl_mm").data["x"]) >= 11
 
 
+@pytest.mark.parametrize("train", [["--cars", "2"], ["--set", "consist.cars=2"]])
+def test_plot_explain_refuses_a_train_before_the_sweep(tmp_path, fake, capsys, train):
+    """The explain figure holds a receptance, of one car: a train (``--cars`` or consist.cars) is
+    refused in one line before any speed runs (it swept first and failed after; ``--cars`` alone
+    swept the train beside a one-car receptance)."""
+    from railviz.cli.main import main
+
+    out = tmp_path / "e.html"
+    assert main(["plot", "explain", "aln668", "--from", "100", "--to", "120", "--step", "20", "--workers", "1",
+                 "--cache-dir", str(tmp_path), "--out", str(out), *train]) == 2
+    err = capsys.readouterr().err.strip()
+    assert fake == [] and not out.exists()
+    assert "\n" not in err and "consist.cars = 2 is not allowed for a receptance" in err
+
+
 def test_schematic_view_redraws_the_same_figure_for_another_vehicle():
     """A vehicle change redraws the schematic through its sources (the figure on the page stays)."""
     from railviz.dashboard.schematic import SchematicView

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import sys
 
-from railviz.cli.args import add_scenario_args, emit_json, html_out, parse_sets
+from railviz.cli.args import add_scenario_args, emit_json, html_out, parse_sets, scenario_sets
 from railviz.cli.commands.sweep import add_sweep_args, sweep_from_args
 
 EXCITATIONS = ("midspan", "on-sleeper")
@@ -38,14 +38,17 @@ def _explain_args(p) -> None:
 
 
 def _explain(args) -> int:
-    from railviz.analysis.receptance import receptance
+    from railviz.analysis.receptance import one_car, receptance
+    from railviz.config.scenario import load_scenario
     from railviz.figures import explain as fig
 
     out = html_out(args.out)
+    sets = scenario_sets(args)
+    one_car(load_scenario(args.scenario).with_overrides(sets))     # before the sweep: a receptance is of one car
     if not args.corrugated:
         args.smooth = True
     sw = sweep_from_args(args)
-    recs = {exc: receptance(args.scenario, exc, **parse_sets(args.sets)) for exc in EXCITATIONS}
+    recs = {exc: receptance(args.scenario, exc, **sets) for exc in EXCITATIONS}
     fig.save(sw, recs, out)
     pred = {exc: round(r.predicted_critical_speed_kmh, 1) for exc, r in recs.items()}
     sys.stderr.write(f"railviz: wrote {out} (sweep critical speed {sw.critical_speed_kmh} km/h, "
