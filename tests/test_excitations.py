@@ -288,6 +288,19 @@ def test_a_defect_sharper_than_the_wheel_is_flagged():
                                        0.1)]), 0.46)
 
 
+@pytest.mark.parametrize("z_end", [0.0, -1e-3])
+def test_the_wheel_reach_of_a_long_shallow_profile_is_bounded(z_end):
+    """A defect (or profile) from 0 to 1000 km, flat or 1 mm deep: the rim's reach is 0 (or a few
+    cm), so the work bound alone left a 2 mm grid of 5e8 points (4 GB an array: the run hung
+    before its time loop); the grid has at most MAX_REACH_POINTS points, and the run finishes."""
+    from railviz.model.excitation import MAX_REACH_POINTS
+    xg, zg, c = wheel_reach(np.array([0.0, 1e6]), np.array([0.0, z_end]), 0.46)
+    assert xg.size <= MAX_REACH_POINTS + 10 and np.all(c >= zg - 1e-12)
+    r = railviz.simulate("aln668", 400, **SMOOTH, **{"settings.line_length": 25.0,
+                         "excitation.defect_points": f"0:0 1e6:{z_end}", "excitation.defect_position": 10.0})
+    assert np.isfinite(r.delta_dyn)
+
+
 def test_per_sleeper_values_equal_a_zone_over_the_same_sleepers(tmp_path):
     """zone.ballast_stiffness_sleepers = 'i:0.3 ...' over sleepers 40-44 gives the run of a zone
     covering exactly those sleepers (an independent route: by x, without a list); a static point

@@ -97,6 +97,7 @@ class Excitation:
 
 
 MAX_REACH_WORK = 2e7     # grid points x rim offsets of one wheel_reach (about 0.1 s)
+MAX_REACH_POINTS = 2e6   # grid points of one wheel_reach (a long, shallow profile: 16 MB an array)
 
 
 def wheel_reach(x, z, radius: float, step: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -113,7 +114,8 @@ def wheel_reach(x, z, radius: float, step: float | None = None) -> tuple[np.ndar
     if step is None:
         h = float(np.clip(np.min(np.diff(x)) / 32 if x.size > 1 else 1e-3, 1e-5, 2e-3))
         # bounded work: at most MAX_REACH_WORK grid points x rim offsets (a long profile gets a coarser grid)
-        h = max(h, math.sqrt((x[-1] - x[0] + 4 * rim) * 2 * rim / MAX_REACH_WORK))
+        span = x[-1] - x[0] + 4 * rim
+        h = max(h, math.sqrt(span * 2 * rim / MAX_REACH_WORK), span / MAX_REACH_POINTS)
     else:
         h = step
     reach = rim + h
