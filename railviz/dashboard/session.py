@@ -563,7 +563,7 @@ def _snap(v: float, step: float, origin: float) -> float:
 
 
 def _shown(value) -> str:
-    s = value if isinstance(value, str) else repr(value)
+    s = value if isinstance(value, str) and value.isprintable() else repr(value)   # a newline: one line
     return s if len(s) <= 40 else s[:37] + "…"
 
 
@@ -574,8 +574,8 @@ def format_value(key: str, v) -> str:
     names = getattr(SessionModel.param[key], "names", None) if key in CHOICE_NAMES else None
     if names:
         return next((n for n, o in names.items() if o == v), str(v))
-    if isinstance(v, float):
-        return f"{v:g}"
+    if isinstance(v, float) or (isinstance(v, int) and not isinstance(v, bool) and abs(v) >= 10**15):
+        return f"{v:g}"                       # 1e300 from a link: not its 301 digits
     if isinstance(v, tuple):
         return ", ".join(f"{x:g}" for x in v)
     return str(v)
