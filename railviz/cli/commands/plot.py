@@ -24,7 +24,9 @@ def _sweep(args) -> int:
     out = html_out(args.out)
     res = sweep_from_args(args)
     fig.save(res, out)
-    sys.stderr.write(f"railviz: wrote {out} (critical speed {res.critical_speed_kmh} km/h)\n")
+    vc = res.critical_speed_kmh
+    found = f"critical speed {vc:g} km/h" if vc is not None else "no critical speed found in this range"
+    sys.stderr.write(f"railviz: wrote {out} ({found})\n")
     if args.json:
         emit_json({"out": out, **res.summary()})
     return 0
