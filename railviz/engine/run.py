@@ -333,7 +333,8 @@ def simulate_many(scenario, speeds_kmh, *, record_sleepers=(), max_steps=None, m
     rec_idx = [annex] + [i for i in extra if i != annex]
     for i in rec_idx:
         if not 0 <= i < len(track.sleeper_x):
-            raise SimulationError(f"record_sleepers (CLI --sleeper): sleeper {i} does not exist (0..{len(track.sleeper_x) - 1})")
+            raise SimulationError(f"record_sleepers (CLI --sleeper): sleeper {i} does not exist "
+                                  f"(0..{len(track.sleeper_x) - 1})")
     rec_dof = track.sleeper_dof[np.array(rec_idx)]
     setup_s = time.perf_counter() - t_setup
     raws, walls = [], []
