@@ -25,7 +25,7 @@ def _sweep(args) -> int:
     res = sweep_from_args(args)
     fig.save(res, out)
     vc = res.critical_speed_kmh
-    found = f"critical speed {vc:g} km/h" if vc is not None else "no critical speed found in this range"
+    found = f"critical speed {vc} km/h" if vc is not None else "no critical speed found in this range"
     sys.stderr.write(f"railviz: wrote {out} ({found})\n")
     if args.json:
         emit_json({"out": out, **res.summary()})
