@@ -22,3 +22,38 @@ def test_jobs_are_never_seen_without_a_future():
         for t in threads:
             t.join()
     assert missing == []
+
+
+def test_ground_jobs_waiting_for_the_warm_up_do_not_hold_back_its_own_jobs(monkeypatch):
+    """Two pages open during the warm-up: their ground analyses wait for the warm-up, and the
+    warm-up then needs a job of the job pool (its receptances, its sweep).  That job must run at
+    once; when the ground analyses waited on the job pool's two workers, it waited behind them
+    until their 60 s wait ran out (and the page runs with it)."""
+    from railviz.config.ground import load_soil
+    from railviz.dashboard import ground, runtime
+    from railviz.dashboard.session import paper_scenario
+
+    monkeypatch.setattr(runtime, "_RUNTIME", None)
+    pages_open, own_job_ran = threading.Event(), threading.Event()
+    outcome = []
+
+    def warm():
+        pages_open.wait(10)
+        try:
+            runtime.start().job_pool.submit(own_job_ran.set).result(timeout=5)
+            outcome.append("ran")
+        except TimeoutError:
+            outcome.append("timed out")
+
+    rt = runtime.start(warm=warm)
+    try:
+        sc = paper_scenario("aln668")
+        jobs = [ground.ground_job(sc, load_soil(name)) for name in ("stiff", "soft-clay")]
+        pages_open.set()
+        rt.warmed.wait(10)
+        assert outcome == ["ran"], "the warm-up's own job waited behind the ground analyses"
+        assert rt.warmed.is_set() and all(j.future.result(timeout=30) is not None for j in jobs)
+    finally:
+        ground.GROUNDS.clear()
+        for pool in (rt.pool, rt.job_pool, rt.ground_pool):
+            pool.shutdown(wait=False, cancel_futures=True)

@@ -22,7 +22,7 @@ from railviz.dashboard.session import SessionModel, error_message
 from railviz.errors import UserError
 from railviz.figures.ground import GroundFigure, governing
 
-GROUNDS = JobRegistry(lambda: runtime.start().job_pool, size=16)
+GROUNDS = JobRegistry(lambda: runtime.start().ground_pool, size=16)   # waits for the warm-up: its own worker
 COLUMNS = {"density": "density [kg/m³]", "shear_wave_speed": "vs [m/s]", "poisson_ratio": "ν [-]",
            "thickness": "thickness [m] (last: half-space)"}
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import gc
 import os
 import threading
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import panel as pn
@@ -31,8 +31,9 @@ class Runtime:
 
     pool: ThreadPoolExecutor          # passage runs
     job_pool: ThreadPoolExecutor      # sweeps and receptances (a sweep runs its own workers)
+    ground_pool: ThreadPoolExecutor   # ground analyses: they wait for the warm-up, on a worker of their own
     warmed: threading.Event = field(default_factory=threading.Event)
-    warmup: Future | None = None
+    warmup: threading.Thread | None = None
 
 
 _RUNTIME: Runtime | None = None
@@ -41,7 +42,14 @@ _LOCK = threading.Lock()
 
 def start(warm=None) -> Runtime:
     """The process's runtime, created on the first call (idempotent).  ``warm()``, if given on
-    the first call, runs on the pool; :func:`after_warmup` waits for it."""
+    the first call, runs on a thread of its own; :func:`after_warmup` waits for it.
+
+    Nothing that waits for another job runs on a pool that job needs: the warm-up (which waits
+    for its receptance and sweep jobs) is not on the run pool, and the ground analyses (which wait
+    for the warm-up) are not on the job pool.  When both were (the warm-up on the run pool, the
+    ground jobs on the job pool), two pages' ground jobs filled the job pool waiting for a warm-up
+    whose receptance was queued behind them: runs and receptances stalled for up to a minute (a
+    page showed no numbers for 120 s in a CI run)."""
     global _RUNTIME
     with _LOCK:
         if _RUNTIME is not None:
@@ -50,7 +58,8 @@ def start(warm=None) -> Runtime:
 
         threadpool_limits(limits=1, user_api="blas")
         rt = Runtime(ThreadPoolExecutor(max_workers=WORKERS, thread_name_prefix="railviz"),
-                     ThreadPoolExecutor(max_workers=2, thread_name_prefix="railviz-job"))
+                     ThreadPoolExecutor(max_workers=2, thread_name_prefix="railviz-job"),
+                     ThreadPoolExecutor(max_workers=1, thread_name_prefix="railviz-ground"))
         if warm is None:
             rt.warmed.set()
         else:
@@ -59,7 +68,8 @@ def start(warm=None) -> Runtime:
                     warm()
                 finally:
                     rt.warmed.set()
-            rt.warmup = rt.pool.submit(run)
+            rt.warmup = threading.Thread(target=run, name="railviz-warm-up", daemon=True)
+            rt.warmup.start()
         _RUNTIME = rt
         return rt
 
