@@ -262,18 +262,14 @@ def test_passage_figure_draws_every_wheel_of_a_train():
 def test_schematic_draws_hanging_sleepers_above_a_gap():
     """The hanging-sleepers preset: sleepers 63-65 (around the Annex A sleeper, 64) have no ballast
     spring drawn (one spring fewer each), and their tips give the gaps placed in the scenario."""
+    from railviz.figures.schematic import SchematicGeometry
+
     sc, f = _drawn(track_variation="hanging sleepers")
     assert sc.zone["hanging_sleepers"] == "63:0.5 64:1 65:0.5"
     _, plain = _drawn()
     assert len(plain.track_springs.data["xs"]) - len(f.track_springs.data["xs"]) == 3
-    sx = SchematicGeometry_of(sc).sleepers
+    sx = SchematicGeometry.from_scenario(sc).sleepers
     at = [round(float(np.mean(x)), 2) for x in f.track_springs.data["xs"]]
     assert [at.count(round(float(sx[i]), 2)) for i in (62, 63, 64, 65, 66)] == [3, 2, 2, 2, 3]
     tips = f.src["sleepers"].data["tip"]
     assert "gap of 0.5 mm" in tips[63] and "gap of 1 mm" in tips[64] and tips[62] == "sleeper"
-
-
-def SchematicGeometry_of(sc):  # noqa: N802 - the class's name, as a function
-    from railviz.figures.schematic import SchematicGeometry
-
-    return SchematicGeometry.from_scenario(sc)
