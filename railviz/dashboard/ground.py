@@ -17,7 +17,7 @@ from railviz.analysis.ground import ground
 from railviz.config.ground import available_soils, load_soil, make_soil
 from railviz.dashboard import runtime
 from railviz.dashboard.jobs import JobRegistry
-from railviz.dashboard.runtime import after_warmup, in_server, notify, on_session
+from railviz.dashboard.runtime import after_warmup, dimmed, in_server, notify, on_session
 from railviz.dashboard.session import SessionModel, error_message
 from railviz.errors import UserError
 from railviz.figures.ground import GroundFigure, governing
@@ -87,8 +87,13 @@ class GroundView(pn.viewable.Viewer):
         if job.finished:
             self._show(job)
             return
-        self.status.object = "Computing both dispersion curves and the coupled receptance (about a second)…"
-        self.plot.loading = True
+        waiting = in_server() and not runtime.start().warmed.is_set()
+        self.status.object = ("Computing both dispersion curves and the coupled receptance (about a second" +
+                              (", once the server's start-up runs are done" if waiting else "") + ")…")
+        # dimmed, not Panel's loading overlay: that overlay is an animated SVG mask, repainted every
+        # frame by the browser (measured: 0.3-0.5 of a core in headless chromium for as long as it
+        # shows, while the ground job waits for the warm-up)
+        self.plot.styles = dimmed(True)
         show = on_session(self._show)
         if in_server():
             job.future.add_done_callback(lambda _f, j=job: show(j))
@@ -99,7 +104,7 @@ class GroundView(pn.viewable.Viewer):
     def _show(self, job):
         if job is not self._job:
             return                                # a newer request is on its way
-        self.plot.loading = False
+        self.plot.styles = dimmed(False)
         if job.error is not None:
             self.status.object = html.escape(f"ground analysis failed: {error_message(job.error)}")
             return
