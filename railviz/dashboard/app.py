@@ -588,6 +588,18 @@ def remote_client() -> str | None:
     return ip if ip and ip not in LOOPBACK and not ip.startswith("127.") else None
 
 
+class Template(pn.template.VanillaTemplate):
+    """The page: Panel's Vanilla template (its widgets in Panel's own, Native design) without its
+    web font (the page fetches nothing from the network).
+
+    Not the Bootstrap template: its design links Bootstrap's whole stylesheet into each widget's
+    shadow root, and the browser matches every style change against all of them.  Measured on the
+    default page in headless chromium: 2.4-2.6 s of style recalculation with Bootstrap, 0.8-0.9 s
+    with this template; the page's main-thread work 5.5-6.4 s -> 3.7-4.2 s."""
+
+    _resources = {"css": {}}
+
+
 def build_app():
     """The served page (one per session): controls in the sidebar, the notebook cells in the main area.
     Sessions from other machines get a notice instead (local use only unless RAILVIZ_ALLOW_REMOTE=1)."""
@@ -596,9 +608,8 @@ def build_app():
         return pn.pane.Alert(f"This railviz server serves local browsers only (request from {esc(ip)}). "
                              "Start it with RAILVIZ_ALLOW_REMOTE=1 to allow other machines.", alert_type="warning")
     dash = Dashboard()
-    # Bootstrap: the page loads no web fonts (Fast templates fetch Google fonts: no network needed)
     # One (light) theme, whatever ?theme= says: every colour of the page and the figures is chosen for it.
-    tmpl = pn.template.BootstrapTemplate(
+    tmpl = Template(
         title="railviz · the critical speed of a train/track system", sidebar=[dash.sidebar()],
         main=[dash.cells()], sidebar_width=340, header_background="#1b4f72", main_max_width="1150px",
         theme="default", raw_css=[NARROW_CSS],
