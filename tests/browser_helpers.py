@@ -17,6 +17,7 @@ ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = "/usr/bin/chromium"
 WARM_DONE = "railviz: warm-up done"    # the server's log lines (railviz.dashboard.app.WARM_DONE, WARM_READY)
 WARM_READY = "railviz: warm-up: ready:"
+READY_S = 120.0        # a first page on a loaded machine may take long: wait for it, not a fixed 2 s
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
 # text of a Panel pane whose host element has the CSS class ``cls`` (content lives in a shadow root)
 SHADOW_TEXT = """(cls) => {
@@ -120,6 +121,52 @@ def new_page(browser, url, errors, height=1000):
     return pg
 
 
+class Page:
+    """A page of the dashboard at ``url`` (``browser.new_page``) with its console errors and warnings
+    and its page errors collected in ``console`` ("error: ...", "warning: ...", "pageerror: ...").
+    ``wait_until="commit"``: return as soon as the answer starts (to act while the page loads)."""
+
+    def __init__(self, browser, url, width=1400, height=1000, wait_until="load"):
+        self.pg = browser.new_page(viewport={"width": width, "height": height})
+        self.console = []
+        self.pg.on("console", lambda m: self.console.append(f"{m.type}: {m.text}")
+                   if m.type in ("error", "warning") else None)
+        self.pg.on("pageerror", lambda e: self.console.append(f"pageerror: {e}"))
+        self.pg.rv_errors = self.console
+        self.pg.goto(url, wait_until=wait_until)
+
+    def text(self, cls) -> str:
+        return text(self.pg, cls)
+
+    def wait_numbers(self, timeout_s=READY_S) -> str:
+        """Wait until delta_dyn shows a number (a readiness wait that tolerates a slow first page); a
+        page that reports it could not render fails at once."""
+        return wait_change(self.pg, "rv-delta", "", timeout=timeout_s, contains=".")[0]
+
+    def search(self) -> str:
+        return self.pg.evaluate("window.location.search")
+
+    def wait_search(self, pred_js: str, timeout_ms=30_000):
+        """Wait until ``pred_js`` (an expression of ``s``, the URL's query) holds (read in the page:
+        playwright's cached URL follows history.replaceState only when it processes events)."""
+        self.pg.wait_for_function(f"() => {{ const s = window.location.search; return {pred_js}; }}",
+                                  timeout=timeout_ms)
+
+    def shows(self, txt: str, timeout_ms=30_000) -> None:
+        """Wait until ``txt`` is on the page (part of an element's text)."""
+        self.pg.get_by_text(txt, exact=False).first.wait_for(timeout=timeout_ms)
+
+    def errors(self) -> list:
+        """The console errors and page errors so far."""
+        return [c for c in self.console if not c.startswith("warning: ")]
+
+    def pwned(self) -> bool:
+        return bool(self.pg.evaluate("() => window.__pwned === 1"))
+
+    def close(self):
+        self.pg.close()
+
+
 def render_failure(errors) -> str | None:
     """The first message in ``errors`` saying the page could not be rendered, or None."""
     return next((e for e in errors if "Error rendering" in e or "is not defined" in e), None)
@@ -150,6 +197,9 @@ def value(txt) -> float:
 
 
 def drag(pg, handle, dx) -> None:
+    """Drag ``handle`` by ``dx`` px with the mouse (scrolled into view first: the mouse works in the
+    viewport's coordinates)."""
+    handle.scroll_into_view_if_needed()
     bb = handle.bounding_box()
     x, y = bb["x"] + bb["width"] / 2, bb["y"] + bb["height"] / 2
     pg.mouse.move(x, y)

@@ -48,13 +48,15 @@ def pytest_collection_modifyitems(config, items):
     the browser) form one group, those that use the SHARED results another, so that each is
     computed once, in one worker, while the other worker drives the server and the browser.
     Without xdist: the smoke and browser tests run last (what they need starts in the background
-    when the session begins)."""
+    when the session begins).  The browser tests that need the server's whole warm-up
+    (``warm_server``) come last: the others run while it finishes."""
     for item in items:
         if _uses_processes(item):
             item.add_marker(pytest.mark.xdist_group("processes"))
         elif SHARED & set(item.fixturenames):
             item.add_marker(pytest.mark.xdist_group("shared"))
-    items.sort(key=lambda item: (_uses_processes(item), item.get_closest_marker("browser") is not None))
+    items.sort(key=lambda item: (_uses_processes(item), item.get_closest_marker("browser") is not None,
+                                 "warm_server" in item.fixturenames))
 
 
 # -- memoised railviz results ---------------------------------------------------------------------
@@ -335,6 +337,13 @@ def dashboard_server(server):
     """The one dashboard server of the browser tests (its scenario folder has a vehicle file whose
     label is markup: :func:`hostile_scenarios`)."""
     return server
+
+
+@pytest.fixture(scope="session")
+def warm_server(dashboard_server, _background):
+    """The server once its warm-up has computed the default (ALN668) sweep (its log says so)."""
+    _background.server.wait_warm("aln668 sweep")
+    return dashboard_server
 
 
 HOSTILE_LABEL = '<img src=x onerror="window.__pwned=1">Hostile <b>label</b>'

@@ -1,27 +1,21 @@
 """Real-browser tests of the dashboard: ``panel serve app.py`` driven by playwright + Debian chromium.
 
-Skipped (with the reason) when playwright or /usr/bin/chromium is missing.  Writes no files: the
-README's screenshots are made by ``python benchmarks/screenshots.py``.  Run alone with
-``python -m pytest -m browser -q``.  The server is shared by every browser test (conftest.py).
+Skipped (with the reason) when playwright or /usr/bin/chromium is missing.  Writes no files but an
+export in tmp_path: the README's screenshots are made by ``python benchmarks/screenshots.py``.  Run
+alone with ``python -m pytest -m browser -q``.  The server is shared by every browser test
+(conftest.py); each page opened costs the loaded 2-core machine several seconds, so a test checks
+all it can on each page it opens.
 """
 from __future__ import annotations
 
-import json
+import re
 import time
-import urllib.parse
-from pathlib import Path
 
 import pytest
+from browser_helpers import Page, skip_reason, value, wait_change
 from browser_helpers import drag as _drag
-from browser_helpers import new_page as _page
-from browser_helpers import skip_reason
-from browser_helpers import text as _text
-from browser_helpers import value as _value
-from browser_helpers import wait_change as _wait_change
 
 pytestmark = pytest.mark.browser
-
-ROOT = Path(__file__).resolve().parent.parent
 
 # the notification for dt = 0.005 s typed or linked (the session allows 1e-6 to 5e-4 s)
 DT_REFUSED = "Time step dt = 5e-3 s is outside the allowed range 1e-6 to 5e-4 s; in effect: 6e-5 s"
@@ -30,93 +24,145 @@ if skip_reason():
     pytest.skip(skip_reason(), allow_module_level=True)
 
 
-def _wait_url(pg, part, timeout_ms=30_000):
-    """Wait until the page's URL contains ``part`` (read in the page: playwright's cached URL
-    follows history.replaceState only when it processes events)."""
-    pg.wait_for_function("(p) => window.location.search.includes(p)", arg=part, timeout=timeout_ms)
-
-
-def test_slider_vehicle_and_sweep(server, browser):
-    errors = []
-    t0 = time.time()
-    pg = _page(browser, server, errors, height=2300)
-    first, _ = _wait_change(pg, "rv-delta", "", contains=".")
-    # wait until the paper's default run is on the page (the indicator starts at 0.000)
-    if not _value(first) > 0.0:
-        first, _ = _wait_change(pg, "rv-delta", first)
-    print(f"first page with data: {time.time() - t0:.2f} s")
-    speed_text = pg.get_by_text("Speed V [km/h]").first.inner_text()
-    passage = pg.locator(".rv-cell").nth(1)
-    before = passage.screenshot()
-
-    # move the speed slider: the indicators (and with them every Passage plot) change
-    _drag(pg, pg.locator(".noUi-handle").first, 45)
-    after, dt_slider = _wait_change(pg, "rv-delta", first)
-    print(f"speed slider -> Passage updated in {dt_slider:.2f} s")
-    assert pg.get_by_text("Speed V [km/h]").first.inner_text() != speed_text
-    _wait_url(pg, "V=")                       # the URL carries the setting
-    pg.wait_for_timeout(300)
-    assert passage.screenshot() != before     # the plots were redrawn
-
-    # switch the vehicle: the schematic and the run follow
-    zsl = _text(pg, "rv-zsl")
-    pg.locator("select").first.select_option(label="Manchester type 1")
-    _wait_change(pg, "rv-zsl", zsl)
-    pg.get_by_text("Manchester type 1 at").first.wait_for(timeout=10_000)
-    _wait_url(pg, "vehicle=manchester1")
-
-    # a value outside the allowed range: a notification names the input, the value typed and the
-    # range; the input shows the value in effect; the last good plots stay, the session goes on
-    good = _text(pg, "rv-delta")
-    pg.get_by_text("Advanced (numerics)").click()
-    dt_input = pg.get_by_label("Time step dt")
-    dt_input.fill("0.005")
-    dt_input.press("Enter")
-    pg.get_by_text(DT_REFUSED).first.wait_for(timeout=20_000)
-    for _ in range(100):
-        if dt_input.input_value() == "6e-5":
-            break
-        pg.wait_for_timeout(100)
-    assert dt_input.input_value() == "6e-5"
-    pg.wait_for_timeout(500)
-    assert _text(pg, "rv-delta") == good
-    pg.get_by_role("button", name="Reset (smooth rail, Table 1)").click()
-    pg.get_by_text("ALN668 at 250 km/h").first.wait_for(timeout=30_000)
-
-    # a coarser sweep without refinement (50 km/h: its speeds lie on the default sweep's grid, so its
-    # rows come from the cache the warm-up filled): the summary line follows, with the share from the cache
-    step = pg.locator("select", has=pg.locator("option", has_text="50"))
-    step.select_option("50")
-    pg.get_by_text("Refine around the peaks").click()       # unticked: every row from the cache
-    pg.get_by_role("button", name="Run the sweep").click()
-    pg.get_by_text("runs,").first.wait_for(timeout=150_000)   # the summary line "(n runs, k from the cache…)"
-
-    # the receptance, computed in the background meanwhile, is shown with its peak
-    pg.get_by_text("Coupled peak").first.wait_for(timeout=60_000)
-    assert not errors, errors
-    pg.close()
-
-
-def test_links_and_independent_sessions(server, browser):
-    """Two sessions opened from links with different settings get their own results."""
+def _expected_delta(v: float) -> float:
+    """delta_dyn of the session's smooth-rail run at ``v`` km/h, computed here (not by the server)."""
     import railviz
     from railviz.dashboard.session import SessionModel
 
-    errors = []
-    pages, expect = [], []
-    for v in (180.0, 320.0):
-        state = {"V": v, "smooth": "true"}
-        pg = _page(browser, server + "?" + urllib.parse.urlencode(state), errors)
-        pages.append(pg)
-        inputs = dict(SessionModel().inputs(), speed_kmh=v, smooth=True)
-        expect.append(railviz.simulate(SessionModel.scenario_for(inputs), v).delta_dyn)
-    for pg, d in zip(pages, expect):
-        txt = ""
-        t0 = time.time()
-        while time.time() - t0 < 60 and not (txt and abs(_value(txt) - d) < 1e-3):
-            txt = _text(pg, "rv-delta")
-            time.sleep(0.05)
-        assert abs(_value(txt) - d) < 1e-3, (txt, d)
-    assert json.dumps(errors) == "[]"
-    for pg in pages:
-        pg.close()
+    inputs = dict(SessionModel().inputs(), speed_kmh=v, smooth=True)
+    return railviz.simulate(SessionModel.scenario_for(inputs), v).delta_dyn
+
+
+def _wait_value(p: Page, want: float, timeout=60.0) -> str:
+    txt, t0 = "", time.time()
+    while time.time() - t0 < timeout and not (txt and abs(value(txt) - want) < 1e-3):
+        txt = p.text("rv-delta")
+        time.sleep(0.05)
+    return txt
+
+
+def test_links_give_independent_sessions_and_a_change_made_while_loading_is_kept(server, browser):
+    """Two pages opened from links with different speeds get their own results; on the first, the
+    speed is changed while the page is still loading: the change is kept, in the run shown and in
+    the URL (the link's settings, applied when the page opens, do not overwrite it)."""
+    a = Page(browser, server + "?V=180&smooth=true", wait_until="commit")
+    b = Page(browser, server + "?V=320&smooth=true")
+    handle = a.pg.locator(".noUi-handle").first                # the speed slider (step 5 km/h)
+    handle.wait_for(timeout=120_000)
+    handle.focus()
+    handle.press("ArrowRight")
+    a.wait_search("s.includes('V=185')")
+    for p, v in ((a, 185.0), (b, 320.0)):
+        want = _expected_delta(v)
+        got = _wait_value(p, want)
+        assert abs(value(got) - want) < 1e-3, (v, got, want)
+    a.pg.wait_for_timeout(500)                                 # the page has finished loading
+    assert "V=185" in a.search() and "V=320" in b.search()
+    assert "Speed V [km/h]: 185" in a.pg.get_by_text("Speed V [km/h]").first.inner_text()
+    assert a.errors() == [] and b.errors() == [], (a.console, b.console)
+    a.close()
+    b.close()
+
+
+def test_the_default_page_exports_offline_marks_a_stale_sweep_and_follows_the_controls(warm_server, browser,
+                                                                                        tmp_path):
+    """The default page once the server is warm:
+
+    * the default sweep is on it when it opens (computed at start, no empty frame), with the
+      receptance's coupled peak;
+    * "Download every section (HTML)" gives a file named after the settings that opens offline
+      without errors;
+    * a change of the pad stiffness: the sweep section says its curves are for the earlier settings;
+    * the speed slider: the indicators and the Passage plots change, the URL follows;
+    * another vehicle: the schematic and the run follow;
+    * a time step out of range: a notification names the input, the value and the range; the input
+      shows the value in effect; the last good plots stay;
+    * reset, then a coarser sweep without refinement: every row from the cache the warm-up filled.
+    """
+    p = Page(browser, warm_server)
+    t0 = time.time()
+    first = p.wait_numbers()
+    print(f"first page with data: {time.time() - t0:.2f} s")
+    p.shows("V_c from z_sl:", timeout_ms=120_000)
+    p.shows("Coupled peak", timeout_ms=120_000)
+    stale = p.pg.locator(".rv-sweep-stale")
+    assert stale.count() == 0 or not stale.first.is_visible()
+
+    # the export, opened offline
+    with p.pg.expect_download(timeout=60_000) as dl:
+        p.pg.get_by_text("Download every section (HTML)").click()
+    path = tmp_path / dl.value.suggested_filename
+    dl.value.save_as(path)
+    assert re.fullmatch(r"railviz-aln668-250kmh-smooth-[0-9a-f]{8}\.html", path.name), path.name
+    ctx = browser.new_context(offline=True)
+    page = ctx.new_page()
+    msgs = []
+    page.on("console", lambda m: msgs.append(f"{m.type}: {m.text}") if m.type in ("error", "warning") else None)
+    page.on("pageerror", lambda e: msgs.append(str(e)))
+    page.goto(path.as_uri())
+    page.wait_for_function("() => window.Bokeh && Bokeh.documents.length > 0", timeout=30_000)   # rendered
+    page.wait_for_timeout(1500)
+    text = path.read_text()
+    for section in ("The model", "One passage", "Receptance under wheel 3", "Speed sweep", "this session",
+                    "scenario digest"):
+        assert section in text, section
+    assert msgs == [], msgs                                   # offline: no missing file, no error
+    ctx.close()
+
+    # the pad stiffness: the sweep is marked as the earlier settings'
+    kp = p.pg.locator(".noUi-handle").nth(1)
+    kp.focus()
+    for _ in range(4):
+        kp.press("ArrowRight")
+    p.shows("The curves below are for the earlier settings")
+    assert "Pad stiffness k_p 170 →" in p.text("rv-sweep-stale")
+    p.wait_search("s.includes('kp=')")
+    soft, _ = wait_change(p.pg, "rv-delta", first)             # the new pads' run is shown
+
+    # the speed slider: the indicators (and with them every Passage plot) change
+    speed_text = p.pg.get_by_text("Speed V [km/h]").first.inner_text()
+    passage = p.pg.locator(".rv-cell").nth(1)
+    before = passage.screenshot()
+    _drag(p.pg, p.pg.locator(".noUi-handle").first, 45)
+    _, dt_slider = wait_change(p.pg, "rv-delta", soft)
+    print(f"speed slider -> Passage updated in {dt_slider:.2f} s")
+    assert p.pg.get_by_text("Speed V [km/h]").first.inner_text() != speed_text
+    p.wait_search("s.includes('V=')")                          # the URL carries the setting
+    p.pg.wait_for_timeout(300)
+    assert passage.screenshot() != before                      # the plots were redrawn
+
+    # another vehicle: the schematic and the run follow
+    zsl = p.text("rv-zsl")
+    p.pg.locator("select").first.select_option(label="Manchester type 1")
+    wait_change(p.pg, "rv-zsl", zsl)
+    p.shows("Manchester type 1 at", timeout_ms=10_000)
+    p.wait_search("s.includes('vehicle=manchester1')")
+
+    # a time step out of range: refused by name, value and range; the value in effect stays
+    good = p.text("rv-delta")
+    p.pg.get_by_text("Advanced (numerics)").click()
+    dt_input = p.pg.get_by_label("Time step dt")
+    dt_input.fill("0.005")
+    dt_input.press("Enter")
+    p.shows(DT_REFUSED, timeout_ms=20_000)
+    for _ in range(100):
+        if dt_input.input_value() == "6e-5":
+            break
+        p.pg.wait_for_timeout(100)
+    assert dt_input.input_value() == "6e-5"
+    p.pg.wait_for_timeout(500)
+    assert p.text("rv-delta") == good
+    p.pg.get_by_role("button", name="Reset (smooth rail, Table 1)").click()
+    p.shows("ALN668 at 250 km/h")
+
+    # a coarser sweep without refinement (50 km/h: its speeds lie on the default sweep's grid, so its
+    # rows come from the cache the warm-up filled): the summary line follows
+    step = p.pg.locator("select", has=p.pg.locator("option", has_text="50"))
+    step.select_option("50")
+    p.pg.get_by_text("Refine around the peaks").click()       # unticked: every row from the cache
+    p.pg.get_by_role("button", name="Run the sweep").click()
+    p.shows("runs,", timeout_ms=150_000)                       # the summary line "(n runs, k from the cache…)"
+    p.shows("Coupled peak", timeout_ms=60_000)                 # the default receptance again
+    assert p.errors() == [], p.console
+    assert not [c for c in p.console if "initial ranges" in c or not c.startswith("warning: [bokeh")], p.console
+    p.close()
