@@ -196,6 +196,29 @@ def value(txt) -> float:
     return float(nums[-1]) if nums else float("nan")
 
 
+# clicks the checkbox of the Checkbox widget labelled ``label`` if it is ticked (its label is a div
+# beside the box in the widget's shadow root, so neither a click on the text nor get_by_label reach it)
+UNTICK = """(label) => {
+  function walk(r) {
+    for (const el of r.querySelectorAll('*')) {
+      if (!el.shadowRoot) continue;
+      const root = el.shadowRoot;
+      const lab = Array.from(root.querySelectorAll('.bk-label')).find(x => x.textContent.trim() === label);
+      const box = root.querySelector('input[type=checkbox]');
+      if (lab && box) { if (box.checked) box.click(); return true; }
+      if (walk(root)) return true;
+    }
+    return false;
+  }
+  return walk(document);
+}"""
+
+
+def untick(pg, label) -> None:
+    """Untick the Checkbox widget labelled ``label`` (AssertionError if the page has none)."""
+    assert pg.evaluate(UNTICK, label), f"no checkbox labelled {label!r}"
+
+
 def drag(pg, handle, dx) -> None:
     """Drag ``handle`` by ``dx`` px with the mouse (scrolled into view first: the mouse works in the
     viewport's coordinates)."""

@@ -12,7 +12,7 @@ import re
 import time
 
 import pytest
-from browser_helpers import Page, skip_reason, value, wait_change
+from browser_helpers import Page, skip_reason, untick, wait_change
 from browser_helpers import drag as _drag
 
 pytestmark = pytest.mark.browser
@@ -24,46 +24,6 @@ if skip_reason():
     pytest.skip(skip_reason(), allow_module_level=True)
 
 
-def _expected_delta(v: float) -> float:
-    """delta_dyn of the session's smooth-rail run at ``v`` km/h, computed here (not by the server)."""
-    import railviz
-    from railviz.dashboard.session import SessionModel
-
-    inputs = dict(SessionModel().inputs(), speed_kmh=v, smooth=True)
-    return railviz.simulate(SessionModel.scenario_for(inputs), v).delta_dyn
-
-
-def _wait_value(p: Page, want: float, timeout=60.0) -> str:
-    txt, t0 = "", time.time()
-    while time.time() - t0 < timeout and not (txt and abs(value(txt) - want) < 1e-3):
-        txt = p.text("rv-delta")
-        time.sleep(0.05)
-    return txt
-
-
-def test_links_give_independent_sessions_and_a_change_made_while_loading_is_kept(server, browser):
-    """Two pages opened from links with different speeds get their own results; on the first, the
-    speed is changed while the page is still loading: the change is kept, in the run shown and in
-    the URL (the link's settings, applied when the page opens, do not overwrite it)."""
-    a = Page(browser, server + "?V=180&smooth=true", wait_until="commit")
-    b = Page(browser, server + "?V=320&smooth=true")
-    handle = a.pg.locator(".noUi-handle").first                # the speed slider (step 5 km/h)
-    handle.wait_for(timeout=120_000)
-    handle.focus()
-    handle.press("ArrowRight")
-    a.wait_search("s.includes('V=185')")
-    for p, v in ((a, 185.0), (b, 320.0)):
-        want = _expected_delta(v)
-        got = _wait_value(p, want)
-        assert abs(value(got) - want) < 1e-3, (v, got, want)
-    a.pg.wait_for_timeout(500)                                 # the page has finished loading
-    assert "V=185" in a.search() and "V=320" in b.search()
-    assert "Speed V [km/h]: 185" in a.pg.get_by_text("Speed V [km/h]").first.inner_text()
-    assert a.errors() == [] and b.errors() == [], (a.console, b.console)
-    a.close()
-    b.close()
-
-
 def test_the_default_page_exports_offline_marks_a_stale_sweep_and_follows_the_controls(warm_server, browser,
                                                                                         tmp_path):
     """The default page once the server is warm:
@@ -72,12 +32,12 @@ def test_the_default_page_exports_offline_marks_a_stale_sweep_and_follows_the_co
       receptance's coupled peak;
     * "Download every section (HTML)" gives a file named after the settings that opens offline
       without errors;
+    * a coarser sweep without refinement: every row from the cache the warm-up filled;
     * a change of the pad stiffness: the sweep section says its curves are for the earlier settings;
     * the speed slider: the indicators and the Passage plots change, the URL follows;
     * another vehicle: the schematic and the run follow;
     * a time step out of range: a notification names the input, the value and the range; the input
-      shows the value in effect; the last good plots stay;
-    * reset, then a coarser sweep without refinement: every row from the cache the warm-up filled.
+      shows the value in effect; the last good plots stay.
     """
     p = Page(browser, warm_server)
     t0 = time.time()
@@ -108,6 +68,14 @@ def test_the_default_page_exports_offline_marks_a_stale_sweep_and_follows_the_co
         assert section in text, section
     assert msgs == [], msgs                                   # offline: no missing file, no error
     ctx.close()
+
+    # a coarser sweep without refinement (50 km/h: its speeds lie on the default sweep's grid, so its
+    # rows come from the cache the warm-up filled): the summary line says so
+    step = p.pg.locator("select", has=p.pg.locator("option", has_text="50"))
+    step.select_option("50")
+    untick(p.pg, "refine around the peaks")                   # every row from the cache
+    p.pg.get_by_role("button", name="Run the sweep").click()
+    p.shows("(9 runs, 9 from the cache", timeout_ms=150_000)
 
     # the pad stiffness: the sweep is marked as the earlier settings'
     kp = p.pg.locator(".noUi-handle").nth(1)
@@ -152,17 +120,6 @@ def test_the_default_page_exports_offline_marks_a_stale_sweep_and_follows_the_co
     assert dt_input.input_value() == "6e-5"
     p.pg.wait_for_timeout(500)
     assert p.text("rv-delta") == good
-    p.pg.get_by_role("button", name="Reset (smooth rail, Table 1)").click()
-    p.shows("ALN668 at 250 km/h")
-
-    # a coarser sweep without refinement (50 km/h: its speeds lie on the default sweep's grid, so its
-    # rows come from the cache the warm-up filled): the summary line follows
-    step = p.pg.locator("select", has=p.pg.locator("option", has_text="50"))
-    step.select_option("50")
-    p.pg.get_by_text("Refine around the peaks").click()       # unticked: every row from the cache
-    p.pg.get_by_role("button", name="Run the sweep").click()
-    p.shows("runs,", timeout_ms=150_000)                       # the summary line "(n runs, k from the cache…)"
-    p.shows("Coupled peak", timeout_ms=60_000)                 # the default receptance again
     assert p.errors() == [], p.console
     assert not [c for c in p.console if "initial ranges" in c or not c.startswith("warning: [bokeh")], p.console
     p.close()

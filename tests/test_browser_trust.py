@@ -7,10 +7,11 @@ from __future__ import annotations
 
 import json
 import re
+import time
 import urllib.parse
 
 import pytest
-from browser_helpers import Page, skip_reason
+from browser_helpers import READY_S, Page, skip_reason, value
 from conftest import HOSTILE_LABEL
 
 pytestmark = pytest.mark.browser
@@ -27,30 +28,80 @@ def _options(p: Page) -> list:
     return p.pg.locator("select").first.locator("option").all_inner_texts()
 
 
-def test_hostile_values_in_every_url_parameter_run_no_script_on_a_phone_in_the_one_theme(dashboard_server,
-                                                                                          browser):
-    """Markup in every URL parameter (and as a parameter's name, and as ?theme=), on a phone's screen:
-    each value is refused by name and shown as text, the page opens with valid settings and a clean
-    URL, no script runs; the theme request gets a notice (one light theme); the vehicle select
-    shows a scenario label that is markup as typed; the sidebar leaves the notebook on screen."""
+def _delta_for(query: str, speed_kmh: float | None = None) -> float:
+    """delta_dyn of the run a link's settings ask for (``speed_kmh``: the speed changed since),
+    computed here, not by the server."""
+    import railviz
+    from railviz.dashboard.app import url_state
+    from railviz.dashboard.session import SessionModel
+
+    m = SessionModel()
+    m.apply_state(url_state(urllib.parse.parse_qs(query.lstrip("?")))[0])
+    inputs = m.inputs() | ({} if speed_kmh is None else {"speed_kmh": speed_kmh})
+    return railviz.simulate(SessionModel.scenario_for(inputs), inputs["speed_kmh"]).delta_dyn
+
+
+def _wait_delta(p: Page, want: float, timeout=READY_S) -> str:
+    txt, t0 = "", time.time()
+    while time.time() - t0 < timeout and not (txt and abs(value(txt) - want) < 1e-3):
+        txt = p.text("rv-delta")
+        time.sleep(0.05)
+    return txt
+
+
+def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dashboard_server, browser):
+    """Two pages opened at once from links, each with its own results.
+
+    * Page A links every control's setting; its speed is changed while the page is still loading.
+      Every control round-trips into the URL, the change made while loading is kept (the link's
+      settings, applied when the page opens, do not overwrite it), its run is the one of those
+      settings; reset cleans the URL.
+    * Page B, on a phone's screen, has markup in every URL parameter (and as a parameter's name,
+      and as ?theme=): each value is refused by name and shown as text, the page opens with the
+      default settings and a clean URL, no script runs; the theme request gets a notice (one light
+      theme); the vehicle select shows a scenario label that is markup as typed; the sidebar leaves
+      the notebook on screen.
+    """
     from railviz.dashboard.app import URL_KEYS
 
-    query = {name: HOSTILE for name in URL_KEYS.values()} | {HOSTILE: "1", "theme": HOSTILE}
-    p = Page(browser, dashboard_server + "?" + urllib.parse.urlencode(query), width=390, height=844)
-    assert NUMBER.search(p.wait_numbers())                    # the page loads with valid settings
-    # the notices first: they are toasts, gone after 8 s
-    p.shows("the dashboard has one (light) theme")
-    p.shows("link: Speed V = " + HOSTILE)
-    p.shows("link: Vehicle = " + HOSTILE)
-    p.wait_search("s === ''")                                 # every value refused: a clean URL
-    assert HOSTILE_LABEL in _options(p)                       # the select shows the label as typed
-    bg = p.pg.evaluate("getComputedStyle(document.body).backgroundColor")
+    q = "?vehicle=manchester1&V=145&kp=300&kb=150&smooth=false&a=0.05&lam=50&dt=1e-4&epb=3&exc=on-sleeper" \
+        "&axis=position&sweep=100%2C300&sweep_step=25&refine=false"
+    a = Page(browser, dashboard_server + q, wait_until="commit")
+    hostile = {name: HOSTILE for name in URL_KEYS.values()} | {HOSTILE: "1", "theme": HOSTILE}
+    b = Page(browser, dashboard_server + "?" + urllib.parse.urlencode(hostile), width=390, height=844)
+    handle = a.pg.locator(".noUi-handle").first                # A's speed slider (step 5 km/h)
+    handle.wait_for(timeout=READY_S * 1000)
+    handle.focus()
+    handle.press("ArrowRight")                                 # 145 -> 150 km/h, while A loads
+
+    # B: the notices first (toasts, gone after 8 s)
+    assert NUMBER.search(b.wait_numbers())                    # the page loads with valid settings
+    b.shows("the dashboard has one (light) theme")
+    b.shows("link: Speed V = " + HOSTILE)
+    b.shows("link: Vehicle = " + HOSTILE)
+    b.wait_search("s === ''")                                 # every value refused: a clean URL
+    assert HOSTILE_LABEL in _options(b)                       # the select shows the label as typed
+    bg = b.pg.evaluate("getComputedStyle(document.body).backgroundColor")
     assert bg in ("rgb(255, 255, 255)", "rgba(0, 0, 0, 0)"), bg
-    h = p.pg.evaluate("() => { const s = document.querySelector('#sidebar'); return s ? s.getBoundingClientRect()"
+    h = b.pg.evaluate("() => { const s = document.querySelector('#sidebar'); return s ? s.getBoundingClientRect()"
                       ".height : 0; }")
     assert h <= 0.5 * 844, h                                   # the notebook stays on the screen
-    assert not p.pwned()
-    p.close()
+
+    # A: every setting in the URL, with the speed changed while loading
+    want = dict(urllib.parse.parse_qsl(q[1:])) | {"V": "150"}
+    a.wait_search(f"Object.entries({json.dumps(want)}).every(([k, v]) => new URLSearchParams(s).get(k) === v)")
+    a.shows("Manchester type 1 at 150 km/h")
+    # each page shows the run of its own settings (computed here)
+    for p, d in ((a, _delta_for(q, 150.0)), (b, _delta_for(""))):
+        got = _wait_delta(p, d)
+        assert abs(value(got) - d) < 1e-3, (got, d)
+    assert dict(urllib.parse.parse_qsl(a.search()[1:])) == want
+    assert not a.pwned() and not b.pwned()
+    assert a.errors() == [] and b.errors() == [], (a.console, b.console)
+    a.pg.get_by_role("button", name="Reset (smooth rail, Table 1)").click()
+    a.wait_search("s === ''")
+    a.close()
+    b.close()
 
 
 def test_bad_values_and_a_markup_label_in_a_link_give_a_valid_page_and_named_answers(dashboard_server, browser):
@@ -88,21 +139,4 @@ def test_bad_values_and_a_markup_label_in_a_link_give_a_valid_page_and_named_ans
     assert box.input_value() == "6e-5"
     assert not p.pwned()
     assert p.errors() == [], p.console
-    p.close()
-
-
-def test_the_url_is_the_state(dashboard_server, browser):
-    """Every control round-trips; reset cleans the URL.  (A change made while the page loads is kept:
-    tests/test_browser.py.)"""
-    q = "?vehicle=manchester1&V=145&kp=300&kb=150&smooth=false&a=0.05&lam=50&dt=1e-4&epb=3&exc=on-sleeper" \
-        "&axis=position&sweep=100%2C300&sweep_step=25&refine=false"
-    p = Page(browser, dashboard_server + q)
-    p.wait_numbers()
-    want = dict(urllib.parse.parse_qsl(q[1:]))
-    p.wait_search(f"Object.keys({json.dumps(want)}).every(k => new URLSearchParams(s).has(k))")
-    got = dict(urllib.parse.parse_qsl(p.search()[1:]))
-    assert got == dict(urllib.parse.parse_qsl(q[1:])), got
-    p.shows("Manchester type 1 at 145 km/h")
-    p.pg.get_by_role("button", name="Reset (smooth rail, Table 1)").click()
-    p.wait_search("s === ''")
     p.close()
