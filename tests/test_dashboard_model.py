@@ -237,7 +237,6 @@ def test_dashboard_builds_and_follows_the_model(shared_receptances, dashboard_re
     df = pd.read_csv(d._csv(), comment="#")
     assert len(df) == good.n_steps + 1
     np.testing.assert_allclose(df["F3_kN"], good.contact_force[:, 2] / 1e3, rtol=1e-12)
-    assert b"Bokeh" in d._html().getvalue()
     soft = d.receptance.summary                  # softer pads: a lower coupled resonance, shown in About
     assert soft["peak_hz_direct"] < 0.97 * paper["peak_hz_direct"]
     assert f"{soft['peak_hz_full']:.1f}" in d.about.table.object

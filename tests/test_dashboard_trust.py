@@ -102,11 +102,11 @@ def _sweep(tag: float, aliased=()):
                        aliased_speeds_kmh=list(aliased), warnings=["corrugation under-resolved"] if aliased else [])
 
 
-def test_a_sweep_is_marked_as_earlier_settings_when_the_track_changes():
+def test_a_sweep_is_marked_as_earlier_settings_when_the_track_changes(shared_receptances):
     """After a sweep, changing the pad stiffness: the curves stay but are marked as belonging to the
     earlier settings (named), the prediction is never the new track's, the About table drops V_c."""
     from railviz.dashboard.app import Dashboard
-    from railviz.dashboard.critical import SWEEPS, sweep_key, sweep_request
+    from railviz.dashboard.critical import SWEEPS
     from railviz.figures.sweep import SweepPrediction
 
     d = Dashboard(model=SessionModel(speed_kmh=FAST, sweep_range=(400, 450), sweep_step=25, refine=False))
@@ -124,11 +124,10 @@ def test_a_sweep_is_marked_as_earlier_settings_when_the_track_changes():
     d.model.pad_stiffness = 170.0                     # back: current again
     assert not c.stale and not c.notice.visible
     assert c.plots.styles == {"opacity": "1"}        # explicitly: a browser keeps a dropped inline style
-    assert sweep_key(*sweep_request(d.model.settings())) != c.shown_key or c.shown_key is None or True
     SWEEPS.clear()
 
 
-def test_the_passage_marks_a_failed_or_pending_run_and_never_shows_zero():
+def test_the_passage_marks_a_failed_or_pending_run_and_never_shows_zero(shared_receptances):
     from railviz.dashboard.app import Dashboard
 
     d = Dashboard(model=SessionModel(speed_kmh=FAST))
@@ -168,7 +167,7 @@ def test_progress_only_moves_forward():
     assert job.fraction == pytest.approx(1.0)
 
 
-def test_exports_carry_the_settings_and_are_named_after_them():
+def test_exports_carry_the_settings_and_are_named_after_them(shared_receptances):
     from railviz.dashboard.app import Dashboard
 
     d = Dashboard(model=SessionModel(speed_kmh=FAST))
@@ -183,8 +182,10 @@ def test_exports_carry_the_settings_and_are_named_after_them():
         assert section in html
     assert "Time step dt [s]" in html and "6e-5" in html
     assert 'src="static/' not in html and 'href="static/' not in html      # nothing missing when opened offline
-    d.model.pad_stiffness = 300.0
-    assert "300" in d.csv.filename or d.csv.filename != "railviz-run.csv"
+    first = d.csv.filename
+    d.model.speed_kmh = 440.0                        # the names follow the settings
+    assert d.csv.filename.startswith("railviz-aln668-440kmh-smooth-") and d.csv.filename != first
+    assert d.html.filename == d.csv.filename[:-4] + ".html"
 
 
 def test_changes_from_threads_do_not_race():
