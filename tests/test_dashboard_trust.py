@@ -114,9 +114,9 @@ def test_a_sweep_is_marked_as_earlier_settings_when_the_track_changes(shared_rec
     pred = SweepPrediction(245.0, np.array([100.0, 245.0, 300.0]), np.array([0.1, 1.0, 0.2]))
     c.show(_sweep(1.0), pred)
     assert not c.stale and not c.notice.visible and d.about.sweep_result is c.result
-    d.model.pad_stiffness = 300.0
+    d.model.pad_stiffness = 100.0                    # the soft pads of test_dashboard_model (shared)
     assert c.stale and c.notice.visible and "earlier settings" in c.notice.object
-    assert "170 → 300 MN/m" in c.notice.object and c.plots.styles.get("opacity") == "0.4"
+    assert "170 → 100 MN/m" in c.notice.object and c.plots.styles.get("opacity") == "0.4"
     assert c.prediction is pred                      # the sweep's own prediction, not the new track's
     assert d.about.sweep_result is None              # the About table does not report it as current
     html = d._html().getvalue().decode()
