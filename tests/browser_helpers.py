@@ -111,16 +111,6 @@ class Server:
                 self.proc.wait()
 
 
-def new_page(browser, url, errors, height=1000):
-    """A page at ``url`` whose console errors and page errors are appended to ``errors``."""
-    pg = browser.new_page(viewport={"width": 1400, "height": height})
-    pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-    pg.on("pageerror", lambda e: errors.append(str(e)))
-    pg.rv_errors = errors                 # read by the waits: a page that failed to render fails at once
-    pg.goto(url)
-    return pg
-
-
 class Page:
     """A page of the dashboard at ``url`` (``browser.new_page``) with its console errors and warnings
     and its page errors collected in ``console`` ("error: ...", "warning: ...", "pageerror: ...").

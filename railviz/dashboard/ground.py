@@ -87,15 +87,16 @@ class GroundView(pn.viewable.Viewer):
         if job.finished:
             self._show(job)
             return
-        waiting = in_server() and not runtime.start().warmed.is_set()
+        served = in_server()
+        waiting = served and not runtime.start().warmed.is_set()
         self.status.object = ("Computing both dispersion curves and the coupled receptance (about a second" +
                               (", once the server's start-up runs are done" if waiting else "") + ")…")
         # dimmed, not Panel's loading overlay: that overlay is an animated SVG mask, repainted every
-        # frame by the browser (measured: 0.3-0.5 of a core in headless chromium for as long as it
+        # frame by the browser (measured: 0.3-0.7 of a core in headless chromium for as long as it
         # shows, while the ground job waits for the warm-up)
         self.plot.styles = dimmed(True)
         show = on_session(self._show)
-        if in_server():
+        if served:
             job.future.add_done_callback(lambda _f, j=job: show(j))
         else:
             wait([job.future])
