@@ -92,6 +92,7 @@ def _share_receptances(mp: pytest.MonkeyPatch, receptance_of) -> None:
     from railviz.figures import receptance as figure_data
 
     def shared(scenario, excitation="midspan", vehicle=True, cutoff_s=None, **kw):
+        kw = {k: v for k, v in kw.items() if not (k in ("max_steps", "max_memory_gb") and v is None)}  # the CLI's
         if cutoff_s is None and not kw:
             return receptance_of(scenario, excitation, vehicle)
         return receptance_of.compute(scenario, excitation, vehicle, cutoff_s, **kw)

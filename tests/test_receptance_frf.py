@@ -57,3 +57,23 @@ def test_track_alone_pinned_pinned_resonance():
     f = np.arange(700.0, 1100.0, 2.0)
     H = np.abs(direct_frf(cm.K, cm.C, cm.M, f, cm.point, cm.point))
     assert abs(peak(f, H) / f_cf - 1) < 0.03
+
+
+def test_banded_solve_with_the_vehicle_as_border_equals_a_sparse_direct_solve():
+    """The banded path (the track a band, the vehicle its border: one zgbsv and a Schur complement per
+    frequency) against SciPy's spsolve of the whole system, coupled and track alone, at frequencies
+    around the coupled peak and the pinned-pinned resonance."""
+    import scipy.sparse.linalg as sla
+
+    sc = load_scenario("aln668")
+    for vehicle in (True, False):
+        cm = assemble_coupled(sc, "on-sleeper", vehicle=vehicle)
+        wheel = np.zeros(cm.n_dof)
+        wheel[-2 if vehicle else cm.track.sleeper_dof[40]] = 1.0
+        out = np.vstack([cm.point, wheel])
+        f = np.array([3.0, 98.0, 101.5, 640.0, 913.0])
+        H = direct_frf(cm.K, cm.C, cm.M, f, cm.point, out, n_band=cm.n_track)
+        for i, fi in enumerate(f):
+            w = 2 * np.pi * fi
+            x = sla.spsolve((cm.K - w * w * cm.M + 1j * w * cm.C).tocsc(), cm.point.astype(complex))
+            np.testing.assert_allclose(H[i], out @ x, rtol=1e-9)

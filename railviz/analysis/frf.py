@@ -9,27 +9,96 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
+MAX_BAND = 64      # half-bandwidth up to which the banded solve is used (wider: a sparse LU)
 
-def direct_frf(K, C, M, freqs_hz, force, outputs) -> np.ndarray:
+
+def direct_frf(K, C, M, freqs_hz, force, outputs, n_band: int | None = None) -> np.ndarray:
     """Complex FRF H[f, j] = outputs[j] . x(f) with (K - w^2 M + i w C) x = force.
 
     K, C, M: (n, n) sparse (N/m, N s/m, kg); force: (n,) load shape [N per unit];
     outputs: (n_out, n) or (n,) response selectors (a row with a single 1 picks one DOF).
-    One sparse LU per frequency on the union pattern (natural order: the track DOFs are in x order,
-    so the factors stay banded; the vehicle DOFs come last).  Returns (n_f,) or (n_f, n_out) m/N.
+    n_band: the leading DOFs that form a band (the track, in x order); the others (the vehicle,
+    numbered last) border it.  Each frequency is one banded LU (LAPACK zgbsv, partial pivoting)
+    of the band with the border's columns as extra right-hand sides, then the border's small
+    Schur complement (:func:`_bordered_frf`); a band wider than MAX_BAND falls back to one sparse
+    LU per frequency (:func:`_sparse_frf`).  Returns (n_f,) or (n_f, n_out) m/N.
     """
-    pat = (abs(K) + abs(M) + abs(C)).tocoo()
-    r, c = pat.row, pat.col
-    kv, mv, cv = (np.asarray(sp.csr_matrix(A)[r, c]).ravel() for A in (K, M, C))
     out = np.atleast_2d(np.asarray(outputs, float))
-    b = np.asarray(force, float).astype(complex)
-    H = np.empty((len(freqs_hz), out.shape[0]), complex)
-    for i, f in enumerate(np.asarray(freqs_hz, float)):
-        w = 2.0 * np.pi * f
-        D = sp.csc_matrix((kv - w * w * mv + 1j * w * cv, (r, c)), shape=K.shape)
-        x = sla.splu(D, permc_spec="NATURAL").solve(b)
-        H[i] = out @ x
+    b = np.asarray(force, float)
+    nb = K.shape[0] if n_band is None else int(n_band)
+    pat = (abs(K) + abs(M) + abs(C)).tocoo()
+    inner = (pat.row < nb) & (pat.col < nb)
+    kl = int(np.max(np.abs(pat.row[inner] - pat.col[inner]), initial=0))
+    solve = _bordered_frf if kl <= MAX_BAND else _sparse_frf
+    H = solve(K, C, M, np.asarray(freqs_hz, float), b, out, nb, kl)
     return H[:, 0] if np.ndim(outputs) == 1 else H
+
+
+def _sparse_frf(K, C, M, freqs, b, out, nb, kl) -> np.ndarray:
+    """One sparse LU (SuperLU, natural order: the factors stay banded) per frequency."""
+    pat = sp.csc_matrix(abs(K) + abs(M) + abs(C))
+    pat.sort_indices()
+    ind, ptr = pat.indices, pat.indptr
+    cols = np.repeat(np.arange(K.shape[1]), np.diff(ptr))
+    kv, mv, cv = (np.asarray(sp.csc_matrix(A)[ind, cols]).ravel() for A in (K, M, C))
+    D = sp.csc_matrix((kv.astype(complex), ind, ptr), shape=K.shape)
+    H = np.empty((freqs.size, out.shape[0]), complex)
+    for i, f in enumerate(freqs):
+        w = 2.0 * np.pi * f
+        D.data = kv - w * w * mv + 1j * w * cv
+        H[i] = out @ sla.splu(D, permc_spec="NATURAL").solve(b.astype(complex))
+    return H
+
+
+def _band_storage(A, nb: int, kl: int) -> np.ndarray:
+    """The leading (nb, nb) block of A in LAPACK's general band layout for *gbsv (kl = ku, with
+    kl rows of room for the pivoting's fill): ab[2 kl + i - j, j] = A[i, j]."""
+    A = sp.coo_matrix(A)
+    keep = (A.row < nb) & (A.col < nb)
+    ab = np.zeros((3 * kl + 1, nb))
+    np.add.at(ab, (2 * kl + A.row[keep] - A.col[keep], A.col[keep]), A.data[keep])
+    return ab
+
+
+def _bordered_frf(K, C, M, freqs, b, out, nb, kl) -> np.ndarray:
+    """(K - w^2 M + i w C) x = b for a band (the first nb DOFs, half-bandwidth kl) bordered by
+    the other nv DOFs: with D = [[A, Bc], [Br, V]], Y = A^-1 [b_band, Bc] (one zgbsv), then
+    the border from (V - Br A^-1 Bc) x_v = b_v - Br A^-1 b_band and x_band = Y_0 - A^-1 Bc x_v.
+    Only the band rows I and border columns J that couple are used (the wheels' contacts)."""
+    from scipy.linalg.lapack import zgbsv
+
+    n = K.shape[0]
+    kb, mb, cb = (_band_storage(A, nb, kl) for A in (K, M, C))
+    blocks = [sp.csr_matrix(A) for A in (K, M, C)]
+    coupling = sum(abs(A[:nb, nb:]) + abs(A[nb:, :nb]).T for A in blocks).tocoo()
+    I, J = np.unique(coupling.row), np.unique(coupling.col)   # band rows and border columns that couple
+    Bc = np.array([A[:nb, nb:][I][:, J].toarray() for A in blocks])   # (3, |I|, |J|)
+    Br = np.array([A[nb:, :nb][:, I].toarray() for A in blocks])      # (3, nv, |I|)
+    V = np.array([A[nb:, nb:].toarray() for A in blocks])             # (3, nv, nv)
+    rhs = np.zeros((nb, 1 + J.size), complex, order="F")
+    ab = np.empty(kb.shape, complex, order="F")
+    H = np.empty((freqs.size, out.shape[0]), complex)
+    x = np.empty(n, complex)
+    for i, f in enumerate(freqs):
+        w = 2.0 * np.pi * f
+        c = np.array([1.0, -w * w, 1j * w])
+        ab.real = kb - (w * w) * mb
+        ab.imag = w * cb
+        rhs[:, 0] = b[:nb]
+        rhs[I, 1:] = np.tensordot(c, Bc, 1)
+        _lu, _piv, Y, info = zgbsv(kl, kl, ab, rhs, overwrite_ab=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"the dynamic stiffness at {f:g} Hz is singular (zgbsv info {info})")
+        x[:nb] = Y[:, 0]
+        if n > nb:
+            br = np.tensordot(c, Br, 1)
+            S = np.tensordot(c, V, 1)
+            S[:, J] -= br @ Y[I, 1:]
+            xv = np.linalg.solve(S, b[nb:] - br @ Y[I, 0])
+            x[nb:] = xv
+            x[:nb] -= Y[:, 1:] @ xv[J]
+        H[i] = out @ x
+    return H
 
 
 def amplitude_spectrum(x, dt: float, n_fft: int | None = None):

@@ -42,6 +42,10 @@ from railviz.model.timoshenko import pinned_pinned_hz
 PEAK_FMIN_HZ = 20.0
 MAX_DIRECT_POINTS = 100_000      # frequencies of one direct receptance grid
 SPLIT_FACTOR = 1.5
+# the default direct grids: coupled df..COUPLED_FMAX_HZ step COUPLED_DF_HZ; the track alone up to
+# TRACK_FMAX_FACTOR times its closed-form pinned-pinned frequency, step TRACK_DF_HZ
+COUPLED_FMAX_HZ, COUPLED_DF_HZ = 400.0, 1.0
+TRACK_FMAX_FACTOR, TRACK_DF_HZ = 1.6, 2.0
 
 
 @dataclass
@@ -158,8 +162,40 @@ def direct_receptance(model: CoupledModel, f_max: float = 400.0, df: float = 1.0
     """Direct receptance of a coupled model at its excitation point on the grid df, 2 df, ..., f_max
     [Hz]: returns (f [Hz], H complex [m/N], the peak frequency above PEAK_FMIN_HZ [Hz])."""
     f_dir = np.arange(df, f_max + 0.5 * df, df)
-    H_dir = _frf.direct_frf(model.K, model.C, model.M, f_dir, model.point, model.point)
+    H_dir = _frf.direct_frf(model.K, model.C, model.M, f_dir, model.point, model.point, model.n_track)
     return f_dir, H_dir, _frf.peak(f_dir, np.abs(H_dir), PEAK_FMIN_HZ, f_max)
+
+
+def pinned_pinned_peak(f_dir, H_dir, pp_cf: float, excitation: str) -> float:
+    """The track's pinned-pinned frequency [Hz] on a direct FRF of the track alone, within 30 % of
+    the closed form ``pp_cf``: at midspan a peak; on a sleeper (a node of the mode) a dip."""
+    sel = (f_dir > 0.7 * pp_cf) & (f_dir < 1.3 * pp_cf)
+    mag = np.abs(H_dir)
+    return _frf.peak(f_dir[sel], mag[sel]) if excitation == "midspan" else float(f_dir[sel][np.argmin(mag[sel])])
+
+
+@dataclass(frozen=True)
+class TrackFRF:
+    """The track alone (no vehicle, smooth rail) excited at the receptance's point: its direct FRF
+    on the track-alone grid of :func:`receptance` (vehicle=False) and its pinned-pinned frequency."""
+
+    f: np.ndarray                 # [Hz]
+    H: np.ndarray                 # complex receptance [m/N]
+    pinned_pinned_hz: float       # from the FRF [Hz] (pinned_pinned_peak)
+    pinned_pinned_closed_form_hz: float
+
+
+def track_frf(scenario, excitation: str = "midspan") -> TrackFRF:
+    """The direct FRF of :func:`receptance` with vehicle=False, without its impulse run and modes
+    (what the receptance figures draw beside the coupled system); ``scenario`` a validated Scenario."""
+    if excitation not in EXCITATIONS:
+        raise UserError(f"excitation = {excitation!r} is not allowed: must be one of {', '.join(EXCITATIONS)}")
+    sc = scenario.smooth_rail()
+    one_car(sc)
+    pp_cf = pinned_pinned_hz(sc.track)
+    model = assemble_coupled(sc, excitation, vehicle=False, track=prepare(sc).track)
+    f, H, _ = direct_receptance(model, TRACK_FMAX_FACTOR * pp_cf, TRACK_DF_HZ)
+    return TrackFRF(f, H, pinned_pinned_peak(f, H, pp_cf, excitation), pp_cf)
 
 
 def check_grid(f_max: float, df: float) -> int:
@@ -228,8 +264,8 @@ def receptance(scenario, excitation: str = "midspan", vehicle: bool = True, cuto
     n_fft = 1 << int(np.ceil(np.log2(max(n_steps + 1, 1.0 / (0.05 * dt)))))   # <= 0.05 Hz grid
     cost = dataclasses.replace(cost, bytes=cost.bytes + 6 * 16 * n_fft)       # the FFTs of the record
     pp_cf = None if vehicle else pinned_pinned_hz(sc.track)
-    fmax = f_max if f_max is not None else (400.0 if vehicle else 1.6 * pp_cf)
-    df = df if df is not None else (1.0 if vehicle else 2.0)
+    fmax = f_max if f_max is not None else (COUPLED_FMAX_HZ if vehicle else TRACK_FMAX_FACTOR * pp_cf)
+    df = df if df is not None else (COUPLED_DF_HZ if vehicle else TRACK_DF_HZ)
     cost = with_modes(cost, check_grid(fmax, df))
     cost.check(limits, "use a larger settings.dt, a shorter duration_s or fewer DOFs (settings.line_length, "
                       "settings.elements_per_bay)")
@@ -273,19 +309,13 @@ def receptance(scenario, excitation: str = "midspan", vehicle: bool = True, cuto
     timings["direct_frf"] = time.perf_counter() - tk
 
     tk = time.perf_counter()
-    H_at = _frf.direct_frf(model.K, model.C, model.M, [peak_dir], model.point, model.point)[0]
+    H_at = _frf.direct_frf(model.K, model.C, model.M, [peak_dir], model.point, model.point, model.n_track)[0]
     um = _modes.undamped_modes(model, 1.2 * fmax)
     mlist = _modes.rank_modes(model, um, 2 * np.pi * peak_dir, H_at, model.point, model.point)
     dominant = max(mlist, key=lambda m: m.share) if mlist else None
     timings["modes"] = time.perf_counter() - tk
 
-    pp = None
-    if not vehicle:
-        sel = (f_dir > 0.7 * pp_cf) & (f_dir < 1.3 * pp_cf)
-        mag = np.abs(H_dir)
-        # midspan: the pinned-pinned resonance is a peak; on a sleeper (a node of the mode) a dip
-        pp = (_frf.peak(f_dir[sel], mag[sel]) if excitation == "midspan"
-              else float(f_dir[sel][np.argmin(mag[sel])]))
+    pp = None if vehicle else pinned_pinned_peak(f_dir, H_dir, pp_cf, excitation)
     return ReceptanceResult(
         scenario=sc.name, excitation=excitation, vehicle=vehicle, sleeper_spacing=sc.track["sleeper_spacing"],
         x_excitation=model.x_excitation, t=t, displacement=x, force=hist, cutoff_s=cut, f_fft=f_fft,

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from bokeh.models import Range1d, Span
 
-from railviz.analysis.receptance import ReceptanceResult, receptance
+from railviz.analysis.receptance import ReceptanceResult, receptance, track_frf
 from railviz.engine.integrate import prepare
 from railviz.figures.common import ACCENT, empty_source, fig, finite
 from railviz.figures.waves import WaveFigure
@@ -63,7 +63,7 @@ class ReceptanceFigureData:
     def compute(cls, scenario, excitation: str = "midspan") -> ReceptanceFigureData:
         """Coupled and track-only receptance of a validated scenario at ``excitation`` (Fig. 4)."""
         res = receptance(scenario, excitation)
-        tr = receptance(scenario, excitation, vehicle=False)
+        tr = track_frf(scenario, excitation)
         p = prepare(scenario.smooth_rail())   # cached track
         keep = (res.f_fft > 0) & (res.f_fft <= F_PLOT_MAX)
         step = max(1, int(keep.sum() // MAX_SPECTRUM_POINTS))
@@ -77,7 +77,7 @@ class ReceptanceFigureData:
                          label=dom.label if dom is not None else "", x=p.track.node_x, w=w / scale,
                          wheel_x=res.x_excitation + vm.wheel_offset - vm.wheel_offset[2],
                          wheels=shape[n_track + 6: n_track + 10] / scale)
-        return cls(result=res, f_track=tr.f_direct, h_track=np.abs(tr.H_direct), peak_hz_track=tr.pinned_pinned_hz,
+        return cls(result=res, f_track=tr.f, h_track=np.abs(tr.H), peak_hz_track=tr.pinned_pinned_hz,
                    pinned_pinned_closed_form_hz=tr.pinned_pinned_closed_form_hz,
                    f_fft=res.f_fft[keep][::step], h_fft=np.abs(res.H_full[keep])[::step],
                    h_fft_stable=np.abs(res.H_tail[keep])[::step], mode=mode)
