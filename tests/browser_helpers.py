@@ -140,7 +140,7 @@ class Page:
         """Wait until ``pred_js`` (an expression of ``s``, the URL's query) holds (read in the page:
         playwright's cached URL follows history.replaceState only when it processes events)."""
         self.pg.wait_for_function(f"() => {{ const s = window.location.search; return {pred_js}; }}",
-                                  timeout=timeout_ms)
+                                  timeout=timeout_ms, polling=100)     # not every frame: the page has work to do
 
     def shows(self, txt: str, timeout_ms=30_000) -> None:
         """Wait until ``txt`` is on the page (part of an element's text)."""
@@ -176,7 +176,7 @@ def wait_change(pg, cls, old, timeout=60.0, contains=None):
         txt = text(pg, cls)
         if txt and txt != old and any(ch.isdigit() for ch in txt) and (contains is None or contains in txt):
             return txt, time.time() - t0
-        time.sleep(0.03)
+        time.sleep(0.1)          # each read walks the page's shadow roots: not too often
     raise AssertionError(f"{cls} did not change from {old!r} within {timeout} s")
 
 

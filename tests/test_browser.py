@@ -17,9 +17,6 @@ from browser_helpers import drag as _drag
 
 pytestmark = pytest.mark.browser
 
-# the notification for dt = 0.005 s typed or linked (the session allows 1e-6 to 5e-4 s)
-DT_REFUSED = "Time step dt = 5e-3 s is outside the allowed range 1e-6 to 5e-4 s; in effect: 6e-5 s"
-
 if skip_reason():
     pytest.skip(skip_reason(), allow_module_level=True)
 
@@ -33,11 +30,9 @@ def test_the_default_page_exports_offline_marks_a_stale_sweep_and_follows_the_co
     * "Download every section (HTML)" gives a file named after the settings that opens offline
       without errors;
     * a coarser sweep without refinement: every row from the cache the warm-up filled;
-    * a change of the pad stiffness: the sweep section says its curves are for the earlier settings;
     * the speed slider: the indicators and the Passage plots change, the URL follows;
-    * another vehicle: the schematic and the run follow;
-    * a time step out of range: a notification names the input, the value and the range; the input
-      shows the value in effect; the last good plots stay.
+    * another vehicle: the schematic, the run and the URL follow, and the sweep section says its
+      curves are for the earlier settings (a value typed out of range: tests/test_browser_trust.py).
     """
     p = Page(browser, warm_server)
     t0 = time.time()
@@ -77,49 +72,26 @@ def test_the_default_page_exports_offline_marks_a_stale_sweep_and_follows_the_co
     p.pg.get_by_role("button", name="Run the sweep").click()
     p.shows("(9 runs, 9 from the cache", timeout_ms=150_000)
 
-    # the pad stiffness: the sweep is marked as the earlier settings'
-    kp = p.pg.locator(".noUi-handle").nth(1)
-    kp.focus()
-    for _ in range(4):
-        kp.press("ArrowRight")
-    p.shows("The curves below are for the earlier settings")
-    assert "Pad stiffness k_p 170 →" in p.text("rv-sweep-stale")
-    p.wait_search("s.includes('kp=')")
-    soft, _ = wait_change(p.pg, "rv-delta", first)             # the new pads' run is shown
-
     # the speed slider: the indicators (and with them every Passage plot) change
     speed_text = p.pg.get_by_text("Speed V [km/h]").first.inner_text()
     passage = p.pg.locator(".rv-cell").nth(1)
     before = passage.screenshot()
     _drag(p.pg, p.pg.locator(".noUi-handle").first, 45)
-    _, dt_slider = wait_change(p.pg, "rv-delta", soft)
+    _, dt_slider = wait_change(p.pg, "rv-delta", first)
     print(f"speed slider -> Passage updated in {dt_slider:.2f} s")
     assert p.pg.get_by_text("Speed V [km/h]").first.inner_text() != speed_text
     p.wait_search("s.includes('V=')")                          # the URL carries the setting
     p.pg.wait_for_timeout(300)
     assert passage.screenshot() != before                      # the plots were redrawn
 
-    # another vehicle: the schematic and the run follow
+    # another vehicle: the schematic, the run and the URL follow; the sweep is the earlier settings'
     zsl = p.text("rv-zsl")
     p.pg.locator("select").first.select_option(label="Manchester type 1")
     wait_change(p.pg, "rv-zsl", zsl)
     p.shows("Manchester type 1 at", timeout_ms=10_000)
     p.wait_search("s.includes('vehicle=manchester1')")
-
-    # a time step out of range: refused by name, value and range; the value in effect stays
-    good = p.text("rv-delta")
-    p.pg.get_by_text("Advanced (numerics)").click()
-    dt_input = p.pg.get_by_label("Time step dt")
-    dt_input.fill("0.005")
-    dt_input.press("Enter")
-    p.shows(DT_REFUSED, timeout_ms=20_000)
-    for _ in range(100):
-        if dt_input.input_value() == "6e-5":
-            break
-        p.pg.wait_for_timeout(100)
-    assert dt_input.input_value() == "6e-5"
-    p.pg.wait_for_timeout(500)
-    assert p.text("rv-delta") == good
+    p.shows("The curves below are for the earlier settings")
+    assert "Vehicle ALN668 → Manchester type 1" in p.text("rv-sweep-stale")
     assert p.errors() == [], p.console
     assert not [c for c in p.console if "initial ranges" in c or not c.startswith("warning: [bokeh")], p.console
     p.close()

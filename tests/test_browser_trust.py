@@ -56,18 +56,23 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
       Every control round-trips into the URL, the change made while loading is kept (the link's
       settings, applied when the page opens, do not overwrite it), its run is the one of those
       settings; reset cleans the URL.
-    * Page B, on a phone's screen, has markup in every URL parameter (and as a parameter's name,
-      and as ?theme=): each value is refused by name and shown as text, the page opens with the
-      default settings and a clean URL, no script runs; the theme request gets a notice (one light
-      theme); the vehicle select shows a scenario label that is markup as typed; the sidebar leaves
-      the notebook on screen.
+    * Page B, on a phone's screen, is a hostile link: markup in every other URL parameter (and as a
+      parameter's name, and as ?theme=), values out of range, not finite or negative, and a vehicle
+      whose label is markup.  Each refused value gets a named notice, shown as text, and the value in
+      effect; the theme request gets a notice (one light theme); no script runs.  The valid values
+      (the vehicle, the rail head, the cars, the snapped amplitude) reach the run shown and are the
+      only ones in its URL; the title and the vehicle select show the label as typed; a value typed
+      into the dt box is refused by name, value and range and the last good numbers stay; the
+      sidebar leaves the notebook on screen.
     """
     from railviz.dashboard.app import URL_KEYS
 
     q = "?vehicle=manchester1&V=145&kp=300&kb=150&smooth=false&a=0.05&lam=50&dt=1e-4&epb=3&exc=on-sleeper" \
         "&axis=position&sweep=100%2C300&sweep_step=25&refine=false"
     a = Page(browser, dashboard_server + q, wait_until="commit")
-    hostile = {name: HOSTILE for name in URL_KEYS.values()} | {HOSTILE: "1", "theme": HOSTILE}
+    valid = {"vehicle": "hostile", "a": "0.0123", "rail": "joint", "cars": "2"}
+    bad = {"V": "1e6", "dt": "nan", "epb": "inf", "kp": "-5"}
+    hostile = {name: HOSTILE for name in URL_KEYS.values()} | valid | bad | {HOSTILE: "1", "theme": HOSTILE}
     b = Page(browser, dashboard_server + "?" + urllib.parse.urlencode(hostile), width=390, height=844)
     handle = a.pg.locator(".noUi-handle").first                # A's speed slider (step 5 km/h)
     handle.wait_for(timeout=READY_S * 1000)
@@ -75,12 +80,23 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
     handle.press("ArrowRight")                                 # 145 -> 150 km/h, while A loads
 
     # B: the notices first (toasts, gone after 8 s)
-    assert NUMBER.search(b.wait_numbers())                    # the page loads with valid settings
-    b.shows("the dashboard has one (light) theme")
-    b.shows("link: Speed V = " + HOSTILE)
-    b.shows("link: Vehicle = " + HOSTILE)
-    b.wait_search("s === ''")                                 # every value refused: a clean URL
+    assert float(NUMBER.search(b.wait_numbers()).group()) > 0  # numbers, not 0.000
+    for msg in ("the dashboard has one (light) theme",
+                "link: Ballast stiffness k_b = " + HOSTILE,
+                "link: Track class = " + HOSTILE,
+                "link: Speed V = 1e+06 km/h is outside the allowed range 40 to 450 km/h",
+                "link: Time step dt = nan refused: must be a finite number",
+                "link: Rail elements per sleeper bay = inf refused",
+                "link: Pad stiffness k_p = -5 MN/m is outside the allowed range 20 to 600 MN/m"):
+        b.shows(msg)
+    # the link's vehicle, rail head and cars (a dipped joint under two cars) reach the run shown
+    b.shows(f"2 × {HOSTILE_LABEL} at 250 km/h", timeout_ms=60_000)
+    b.shows("dipped joint 2 mm deep over 2 m", timeout_ms=10_000)
     assert HOSTILE_LABEL in _options(b)                       # the select shows the label as typed
+    assert "Speed V [km/h]: 250" in b.pg.get_by_text("Speed V [km/h]").first.inner_text()   # the value in effect
+    kept = {"vehicle": "hostile", "a": "0.01", "rail": "joint", "cars": "2"}                  # a snapped
+    b.wait_search(f"new URLSearchParams(s).size === {len(kept)} && Object.entries({json.dumps(kept)})"
+                  ".every(([k, v]) => new URLSearchParams(s).get(k) === v)")
     bg = b.pg.evaluate("getComputedStyle(document.body).backgroundColor")
     assert bg in ("rgb(255, 255, 255)", "rgba(0, 0, 0, 0)"), bg
     h = b.pg.evaluate("() => { const s = document.querySelector('#sidebar'); return s ? s.getBoundingClientRect()"
@@ -91,52 +107,34 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
     want = dict(urllib.parse.parse_qsl(q[1:])) | {"V": "150"}
     a.wait_search(f"Object.entries({json.dumps(want)}).every(([k, v]) => new URLSearchParams(s).get(k) === v)")
     a.shows("Manchester type 1 at 150 km/h")
-    # each page shows the run of its own settings (computed here)
-    for p, d in ((a, _delta_for(q, 150.0)), (b, _delta_for(""))):
+    # each page shows the run of its own settings (computed here; B's vehicle file is ALN668's with
+    # another label, which is not here: the same run with ALN668's)
+    b_query = urllib.parse.urlencode(kept | {"vehicle": "aln668"})
+    for p, d in ((a, _delta_for(q, 150.0)), (b, _delta_for(b_query))):
         got = _wait_delta(p, d)
         assert abs(value(got) - d) < 1e-3, (got, d)
     assert dict(urllib.parse.parse_qsl(a.search()[1:])) == want
-    assert not a.pwned() and not b.pwned()
-    assert a.errors() == [] and b.errors() == [], (a.console, b.console)
     a.pg.get_by_role("button", name="Reset (smooth rail, Table 1)").click()
     a.wait_search("s === ''")
-    a.close()
-    b.close()
 
-
-def test_bad_values_and_a_markup_label_in_a_link_give_a_valid_page_and_named_answers(dashboard_server, browser):
-    """A link with values out of range, not finite or negative, and a vehicle whose label is markup:
-    each bad value gets a named notice and is replaced by the value in effect; the valid ones (the
-    vehicle, the rail head, the cars) reach the run shown, whose title shows the label as typed."""
-    p = Page(browser, dashboard_server + "?vehicle=hostile&V=1e6&dt=nan&epb=inf&kp=-5&a=0.0123&rail=joint&cars=2")
-    d = p.wait_numbers()
-    assert float(NUMBER.search(d).group()) > 0                # numbers, not 0.000
-    # the notices first: they are toasts, gone after 8 s
-    for msg in ("link: Speed V = 1e+06 km/h is outside the allowed range 40 to 450 km/h",
-                "link: Time step dt = nan refused: must be a finite number",
-                "link: Rail elements per sleeper bay = inf refused",
-                "link: Pad stiffness k_p = -5 MN/m is outside the allowed range 20 to 600 MN/m"):
-        p.shows(msg)
-    # the link's vehicle, rail head and cars (a dipped joint under two cars) reach the run shown
-    p.shows(f"2 × {HOSTILE_LABEL} at 250 km/h", timeout_ms=60_000)
-    p.shows("dipped joint 2 mm deep over 2 m", timeout_ms=10_000)
-    assert HOSTILE_LABEL in _options(p)
-    assert "Speed V [km/h]: 250" in p.pg.get_by_text("Speed V [km/h]").first.inner_text()   # the value in effect
-    p.pg.get_by_text("Advanced (numerics)").click()
-    assert p.pg.get_by_label("Time step dt").input_value() == "6e-5"
-    p.pg.wait_for_function("() => !document.querySelector('.pn-loading')", timeout=10_000)
-    p.wait_search("s.includes('a=0.01') && s.includes('vehicle=hostile') && !s.includes('V=')")   # a snapped
-    assert "plots still show" not in p.pg.content()
-    # a value typed into the dt box: refused by name, value and range; the box shows the value in effect
-    box = p.pg.get_by_label("Time step dt")
+    # B: a value typed into the dt box: refused by name, value and range; the box shows the value in
+    # effect and the numbers shown stay
+    good = b.text("rv-delta")
+    b.pg.get_by_text("Advanced (numerics)").click()
+    box = b.pg.get_by_label("Time step dt")
+    assert box.input_value() == "6e-5"
     box.fill("-1e-5")
     box.press("Enter")
-    p.shows("Time step dt = -1e-5 s is outside the allowed range 1e-6 to 5e-4 s", timeout_ms=20_000)
+    b.shows("Time step dt = -1e-5 s is outside the allowed range 1e-6 to 5e-4 s", timeout_ms=20_000)
     for _ in range(50):
         if box.input_value() == "6e-5":
             break
-        p.pg.wait_for_timeout(100)
+        b.pg.wait_for_timeout(100)
     assert box.input_value() == "6e-5"
-    assert not p.pwned()
-    assert p.errors() == [], p.console
-    p.close()
+    b.pg.wait_for_timeout(500)
+    assert b.text("rv-delta") == good
+    assert "plots still show" not in b.pg.content()
+    assert not a.pwned() and not b.pwned()
+    assert a.errors() == [] and b.errors() == [], (a.console, b.console)
+    a.close()
+    b.close()
