@@ -50,16 +50,17 @@ def _wait_delta(p: Page, want: float, timeout=READY_S) -> str:
 
 
 def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dashboard_server, browser):
-    """Two pages opened at once from links, each with its own results.
+    """Two pages open together from links, each with its own results.
 
     * Page A links every control's setting; its speed is changed while the page is still loading.
       Every control round-trips into the URL, the change made while loading is kept (the link's
       settings, applied when the page opens, do not overwrite it), its run is the one of those
       settings; reset cleans the URL.
-    * Page B, on a phone's screen, is a hostile link: markup in every other URL parameter (and as a
-      parameter's name, and as ?theme=), values out of range, not finite or negative, and a vehicle
-      whose label is markup.  Each refused value gets a named notice, shown as text, and the value in
-      effect; the theme request gets a notice (one light theme); no script runs.  The valid values
+    * Page B, opened while A loads, on a phone's screen, is a hostile link: markup in every other URL
+      parameter (and as a parameter's name, and as ?theme=), values out of range, not finite or
+      negative, and a vehicle whose label is markup.  Each refused value gets a named notice, shown as
+      text, and the value in effect; the theme request gets a notice (one light theme); no script
+      runs.  The valid values
       (the vehicle, the rail head, the cars, the snapped amplitude) reach the run shown and are the
       only ones in its URL; the title and the vehicle select show the label as typed; a value typed
       into the dt box is refused by name, value and range and the last good numbers stay; the
@@ -70,17 +71,16 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
     q = "?vehicle=manchester1&V=145&kp=300&kb=150&smooth=false&a=0.05&lam=50&dt=1e-4&epb=3&exc=on-sleeper" \
         "&axis=position&sweep=100%2C300&sweep_step=25&refine=false"
     a = Page(browser, dashboard_server + q, wait_until="commit")
-    valid = {"vehicle": "hostile", "a": "0.0123", "rail": "joint", "cars": "2"}
-    bad = {"V": "1e6", "dt": "nan", "epb": "inf", "kp": "-5"}
-    hostile = {name: HOSTILE for name in URL_KEYS.values()} | valid | bad | {HOSTILE: "1", "theme": HOSTILE}
-    b = Page(browser, dashboard_server + "?" + urllib.parse.urlencode(hostile), width=390, height=844)
     handle = a.pg.locator(".noUi-handle").first                # A's speed slider (step 5 km/h)
     handle.wait_for(timeout=READY_S * 1000)
     handle.focus()
     handle.press("ArrowRight")                                 # 145 -> 150 km/h, while A loads
+    valid = {"vehicle": "hostile", "a": "0.0123", "rail": "joint", "cars": "2"}
+    bad = {"V": "1e6", "dt": "nan", "epb": "inf", "kp": "-5"}
+    hostile = {name: HOSTILE for name in URL_KEYS.values()} | valid | bad | {HOSTILE: "1", "theme": HOSTILE}
+    b = Page(browser, dashboard_server + "?" + urllib.parse.urlencode(hostile), width=390, height=844)
 
-    # B: the notices first (toasts, gone after 8 s)
-    assert float(NUMBER.search(b.wait_numbers()).group()) > 0  # numbers, not 0.000
+    # B: the notices first (toasts, gone after 8 s; B's two-car run may take longer)
     for msg in ("the dashboard has one (light) theme",
                 "link: Ballast stiffness k_b = " + HOSTILE,
                 "link: Track class = " + HOSTILE,
@@ -89,6 +89,7 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
                 "link: Rail elements per sleeper bay = inf refused",
                 "link: Pad stiffness k_p = -5 MN/m is outside the allowed range 20 to 600 MN/m"):
         b.shows(msg)
+    assert float(NUMBER.search(b.wait_numbers()).group()) > 0  # numbers, not 0.000
     # the link's vehicle, rail head and cars (a dipped joint under two cars) reach the run shown
     b.shows(f"2 × {HOSTILE_LABEL} at 250 km/h", timeout_ms=60_000)
     b.shows("dipped joint 2 mm deep over 2 m", timeout_ms=10_000)
