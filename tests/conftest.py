@@ -71,7 +71,7 @@ def receptance_of():
     """``receptance_of(scenario, excitation="midspan", vehicle=True)``: railviz.receptance, once per
     (scenario values, excitation, vehicle)."""
     import railviz
-    from railviz.analysis.receptance import receptance
+    from railviz.analysis.receptance import receptance, track_frf
 
     railviz.receptance  # noqa: B018 - resolve the lazy name now, to the function itself (never to a patch)
     done = {}
@@ -82,12 +82,22 @@ def receptance_of():
             done[key] = receptance(scenario, excitation, vehicle=vehicle)
         return done[key]
     get.compute = receptance
+    tracks = {}
+
+    def track(scenario, excitation="midspan"):
+        """railviz.analysis.receptance.track_frf, once per (scenario values, excitation)."""
+        key = (scenario.smooth_rail().digest(), excitation)
+        if key not in tracks:
+            tracks[key] = track_frf(scenario, excitation)
+        return tracks[key]
+    get.track = track
     return get
 
 
 def _share_receptances(mp: pytest.MonkeyPatch, receptance_of) -> None:
-    """Let railviz's own receptance calls (the CLI's and the dashboard's receptance data) be answered
-    by ``receptance_of`` when their arguments are ones it memoises: the same function, computed once."""
+    """Let railviz's own receptance calls (the CLI's and the dashboard's receptance data, its track
+    alone's FRF too) be answered by ``receptance_of`` when their arguments are ones it memoises: the
+    same functions, computed once."""
     from railviz.analysis import receptance as analysis
     from railviz.figures import receptance as figure_data
 
@@ -98,6 +108,7 @@ def _share_receptances(mp: pytest.MonkeyPatch, receptance_of) -> None:
         return receptance_of.compute(scenario, excitation, vehicle, cutoff_s, **kw)
     mp.setattr(analysis, "receptance", shared)
     mp.setattr(figure_data, "receptance", shared)
+    mp.setattr(figure_data, "track_frf", receptance_of.track)
 
 
 @pytest.fixture
