@@ -45,6 +45,7 @@ def _finite_result(res) -> bool:
 
 
 @given(over=overrides, speed=speeds)
+@example(over={}, speed=5e-324)                 # > 0 km/h but 0 m/s: once a ZeroDivisionError
 def test_finite_results_or_a_railviz_error(over, speed):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

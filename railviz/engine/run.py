@@ -211,7 +211,10 @@ def travel_length(sc: Scenario) -> float:
 
 def n_steps_of(travel: float, speed_ms: float, dt: float) -> int:
     """Time steps to cover ``travel`` [m] at ``speed_ms`` [m/s] (capped at 10**15, which no limit
-    allows, so that a vanishing speed gives a cost error, not an overflow)."""
+    allows, so that a vanishing speed gives a cost error, not an overflow; a speed in km/h so small
+    that it is 0 m/s, e.g. 5e-324 km/h, too)."""
+    if not speed_ms > 0:
+        return 10**15
     n = travel / speed_ms / dt
     return int(math.ceil(n)) if n < 1e15 else 10**15
 
