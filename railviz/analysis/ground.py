@@ -147,7 +147,7 @@ def sleeper_passing_peak(sc) -> float:
     from railviz.model.coupled import assemble_coupled
 
     model = assemble_coupled(sc.smooth_rail(), "midspan")
-    return direct_receptance(model, 400.0, 1.0)[2]
+    return direct_receptance(model)[2]
 
 
 def ground(scenario="aln668", layers=None, soil=None, track: dict | None = None, freqs_hz=None,

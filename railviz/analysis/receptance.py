@@ -158,7 +158,7 @@ def linear_impulse(model: CoupledModel, load, hist, dt: float, out):
     return rec
 
 
-def direct_receptance(model: CoupledModel, f_max: float = 400.0, df: float = 1.0):
+def direct_receptance(model: CoupledModel, f_max: float = COUPLED_FMAX_HZ, df: float = COUPLED_DF_HZ):
     """Direct receptance of a coupled model at its excitation point on the grid df, 2 df, ..., f_max
     [Hz]: returns (f [Hz], H complex [m/N], the peak frequency above PEAK_FMIN_HZ [Hz])."""
     f_dir = np.arange(df, f_max + 0.5 * df, df)
@@ -188,9 +188,7 @@ class TrackFRF:
 def track_frf(scenario, excitation: str = "midspan") -> TrackFRF:
     """The direct FRF of :func:`receptance` with vehicle=False, without its impulse run and modes
     (what the receptance figures draw beside the coupled system); ``scenario`` a validated Scenario."""
-    if excitation not in EXCITATIONS:
-        raise UserError(f"excitation = {excitation!r} is not allowed: must be one of {', '.join(EXCITATIONS)}")
-    sc = scenario.smooth_rail()
+    sc = scenario.smooth_rail()          # (assemble_coupled refuses an unknown excitation by name)
     one_car(sc)
     pp_cf = pinned_pinned_hz(sc.track)
     model = assemble_coupled(sc, excitation, vehicle=False, track=prepare(sc).track)
