@@ -273,6 +273,7 @@ class Started:
 
     def __init__(self):
         self.server: Server | None = None
+        self.scenarios: Path | None = None       # the server's scenario files (server_scenarios)
         self.smoke: dict = {}
 
 
@@ -287,8 +288,9 @@ def _background(request, tmp_path_factory):
     started = Started()
     if any(i.get_closest_marker("browser") for i in items) and skip_reason() is None:
         folder = tmp_path_factory.mktemp("server")
+        started.scenarios = server_scenarios(folder)
         started.server = Server(folder / "cache", folder / "server.log", warm=True,
-                                env={"RAILVIZ_SCENARIOS": str(hostile_scenarios(folder)),
+                                env={"RAILVIZ_SCENARIOS": str(started.scenarios),
                                      # the pages the browser tests open first: ALN668's (a Manchester
                                      # page's run and receptance are computed when a test asks)
                                      "RAILVIZ_WARM": "aln668"})
@@ -347,7 +349,7 @@ def server(_background):
 @pytest.fixture(scope="session")
 def dashboard_server(server):
     """The one dashboard server of the browser tests (its scenario folder has a vehicle file whose
-    label is markup: :func:`hostile_scenarios`)."""
+    label is markup: :func:`server_scenarios`)."""
     return server
 
 
@@ -361,13 +363,51 @@ def warm_server(dashboard_server, _background):
 HOSTILE_LABEL = '<img src=x onerror="window.__pwned=1">Hostile <b>label</b>'
 
 
-def hostile_scenarios(folder: Path) -> Path:
-    """A copy of scenarios/ with one more vehicle file, ``hostile``, whose label is markup."""
+# The browser tests' server runs the paper's settings on a line of 62 sleeper bays, not 99 (the
+# shortest that centres wheel 3 of either vehicle for the receptance, with a bay to spare): each run is
+# about a third of the work (the default sweep's 54 runs: 5.6 CPU-s, not 17.5) for the same critical
+# speeds (248 km/h from z_sl, 242 from delta_dyn), coupled peak (100.9 Hz) and delta_dyn to 0.3 %.
+# Those tests check what the page does; what it computes at the paper's settings is checked in
+# process (test_dashboard_model.py).
+SERVER_LINE_M = 40.4
+
+
+def server_scenarios(folder: Path) -> Path:
+    """The browser tests' scenario files: a copy of scenarios/ whose settings have a line of
+    SERVER_LINE_M, with one more vehicle file, ``hostile``, whose label is markup."""
     dst = folder / "scenarios"
     shutil.copytree(ROOT / "scenarios", dst)
     text = (ROOT / "scenarios" / "vehicles" / "aln668.toml").read_text()
     (dst / "vehicles" / "hostile.toml").write_text(text.replace('label = "ALN668"', f"label = '{HOSTILE_LABEL}'"))
+    settings = dst / "settings" / "paper.toml"
+    settings.write_text(_edit(settings.read_text(), "line_length",
+                              f"line_length = {SERVER_LINE_M}   # m: the browser tests' line (62 bays)"))
     return dst
+
+
+@pytest.fixture(scope="session")
+def as_served(_background):
+    """``with as_served():`` railviz in this process reads the server's scenario files
+    (:func:`server_scenarios`), to compute independently what a page should show."""
+    import contextlib
+
+    from railviz.config import scenario
+    from railviz.dashboard import session
+
+    caches = (session.paper_scenario, session._scenario_of, session.site)   # scenarios read from the files
+
+    @contextlib.contextmanager
+    def served():
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(scenario, "SCENARIO_DIR", _background.scenarios)
+            for c in caches:
+                c.cache_clear()
+            try:
+                yield
+            finally:
+                for c in caches:
+                    c.cache_clear()
+    return served
 
 
 @pytest.fixture(scope="session")

@@ -2,7 +2,8 @@
 without them): hostile links and scenario labels run no script, bad values get a named answer
 and a valid page, the URL is the state, one theme, a phone's width, no console errors.  One server
 for every browser test (conftest.py, started with a scenario folder holding a vehicle whose label
-is markup); the default page's export and stale marks are in tests/test_browser.py."""
+is markup, on a shorter line: conftest.server_scenarios); the default page's export and stale
+marks are in tests/test_browser.py."""
 from __future__ import annotations
 
 import json
@@ -28,17 +29,18 @@ def _options(p: Page) -> list:
     return p.pg.locator("select").first.locator("option").all_inner_texts()
 
 
-def _delta_for(query: str, speed_kmh: float | None = None) -> float:
+def _delta_for(as_served, query: str, speed_kmh: float | None = None) -> float:
     """delta_dyn of the run a link's settings ask for (``speed_kmh``: the speed changed since),
-    computed here, not by the server."""
+    computed here from the server's scenario files, not by the server."""
     import railviz
     from railviz.dashboard.app import url_state
     from railviz.dashboard.session import SessionModel
 
-    m = SessionModel()
-    m.apply_state(url_state(urllib.parse.parse_qs(query.lstrip("?")))[0])
-    inputs = m.inputs() | ({} if speed_kmh is None else {"speed_kmh": speed_kmh})
-    return railviz.simulate(SessionModel.scenario_for(inputs), inputs["speed_kmh"]).delta_dyn
+    with as_served():
+        m = SessionModel()
+        m.apply_state(url_state(urllib.parse.parse_qs(query.lstrip("?")))[0])
+        inputs = m.inputs() | ({} if speed_kmh is None else {"speed_kmh": speed_kmh})
+        return railviz.simulate(SessionModel.scenario_for(inputs), inputs["speed_kmh"]).delta_dyn
 
 
 def _wait_delta(p: Page, want: float, timeout=READY_S) -> str:
@@ -49,7 +51,7 @@ def _wait_delta(p: Page, want: float, timeout=READY_S) -> str:
     return txt
 
 
-def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dashboard_server, browser):
+def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dashboard_server, browser, as_served):
     """Two pages open together from links, each with its own results.
 
     * Page A links every control's setting; its speed is changed while the page is still loading.
@@ -111,7 +113,7 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
     # each page shows the run of its own settings (computed here; B's vehicle file is ALN668's with
     # another label, which is not here: the same run with ALN668's)
     b_query = urllib.parse.urlencode(kept | {"vehicle": "aln668"})
-    for p, d in ((a, _delta_for(q, 150.0)), (b, _delta_for(b_query))):
+    for p, d in ((a, _delta_for(as_served, q, 150.0)), (b, _delta_for(as_served, b_query))):
         got = _wait_delta(p, d)
         assert abs(value(got) - d) < 1e-3, (got, d)
     assert dict(urllib.parse.parse_qsl(a.search()[1:])) == want
