@@ -107,9 +107,11 @@ def test_dashboard_export_uses_the_builders():
     assert source(doc, "wave-image").data["image"][0].shape[1] == 256       # the Passage's x-t image
 
 
-def test_plot_waves_and_the_receptance_view_share_the_wave_figure(tmp_path, capsys):
+def test_plot_waves_and_the_receptance_view_share_the_wave_figure(tmp_path, capsys, shared_receptances,
+                                                                  receptance_of):
     """``railviz plot waves`` saves a WaveFigure of the receptance; the dashboard's Receptance
-    view holds one (inside its ReceptanceFigure) showing the same waves."""
+    view holds one (inside its ReceptanceFigure) showing the same waves (the receptance computed
+    once in the session: conftest.shared_receptances)."""
     from railviz.cli.main import main
     from railviz.dashboard.receptance import ReceptanceView
     from railviz.figures.receptance import ReceptanceFigure
@@ -118,7 +120,7 @@ def test_plot_waves_and_the_receptance_view_share_the_wave_figure(tmp_path, caps
     out = tmp_path / "w.html"
     assert main(["plot", "waves", "aln668", "--out", str(out), "--json"]) == 0
     printed = json.loads(capsys.readouterr().out)
-    rec = railviz.receptance("aln668", "midspan")
+    rec = receptance_of("aln668", "midspan")
     assert printed == {"out": str(out), "scenario": "aln668", "excitation": "midspan",
                        "frames": int(rec.field_w.shape[0]), "x_excitation_m": float(rec.x_excitation)}
     saved = source(saved_document(out.read_text()), "wave-image").data
@@ -135,7 +137,7 @@ def test_plot_waves_and_the_receptance_view_share_the_wave_figure(tmp_path, caps
     assert view.figure.waves.excitation.location == pytest.approx(rec.x_excitation)
 
 
-def test_plot_explain_saves_the_explain_figure(tmp_path, fake, capsys):
+def test_plot_explain_saves_the_explain_figure(tmp_path, fake, capsys, shared_receptances):
     """``railviz plot explain``: z_sl(V) and both excitations' |H| mapped onto the sweep's speeds."""
     from railviz.cli.main import main
 
