@@ -146,6 +146,22 @@ class Page:
         """Wait until ``txt`` is on the page (part of an element's text)."""
         self.pg.get_by_text(txt, exact=False).first.wait_for(timeout=timeout_ms)
 
+    def notices(self) -> list:
+        """The texts of the notices (toasts) on the page now."""
+        return self.pg.locator(".notyf__message").all_inner_texts()
+
+    def wait_notices(self, msgs, timeout_s=60.0) -> None:
+        """Wait until each of ``msgs`` is part of a notice on the page, all read in one go (each
+        notice goes after 8 s: reading them one by one on a loaded machine outlived the first)."""
+        t0, seen = time.time(), []
+        while time.time() - t0 < timeout_s:
+            seen = self.notices()
+            if all(any(m in n for n in seen) for m in msgs):
+                return
+            time.sleep(0.2)
+        missing = [m for m in msgs if not any(m in n for n in seen)]
+        raise AssertionError(f"notices missing {missing}; shown: {seen}")
+
     def errors(self) -> list:
         """The console errors and page errors so far."""
         return [c for c in self.console if not c.startswith("warning: ")]

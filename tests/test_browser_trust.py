@@ -82,15 +82,15 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
     hostile = {name: HOSTILE for name in URL_KEYS.values()} | valid | bad | {HOSTILE: "1", "theme": HOSTILE}
     b = Page(browser, dashboard_server + "?" + urllib.parse.urlencode(hostile), width=390, height=844)
 
-    # B: the notices first (toasts, gone after 8 s; B's two-car run may take longer)
-    for msg in ("the dashboard has one (light) theme",
-                "link: Ballast stiffness k_b = " + HOSTILE,
-                "link: Track class = " + HOSTILE,
-                "link: Speed V = 1e+06 km/h is outside the allowed range 40 to 450 km/h",
-                "link: Time step dt = nan refused: must be a finite number",
-                "link: Rail elements per sleeper bay = inf refused",
-                "link: Pad stiffness k_p = -5 MN/m is outside the allowed range 20 to 600 MN/m"):
-        b.shows(msg)
+    # B: the notices first (toasts, gone after 8 s; B's two-car run may take longer), the markup in
+    # them as text
+    b.wait_notices(("the dashboard has one (light) theme",
+                    "link: Ballast stiffness k_b = " + HOSTILE,
+                    "link: Track class = " + HOSTILE,
+                    "link: Speed V = 1e+06 km/h is outside the allowed range 40 to 450 km/h",
+                    "link: Time step dt = nan refused: must be a finite number",
+                    "link: Rail elements per sleeper bay = inf refused",
+                    "link: Pad stiffness k_p = -5 MN/m is outside the allowed range 20 to 600 MN/m"))
     assert float(NUMBER.search(b.wait_numbers()).group()) > 0  # numbers, not 0.000
     # the link's vehicle, rail head and cars (a dipped joint under two cars) reach the run shown
     b.shows(f"2 × {HOSTILE_LABEL} at 250 km/h", timeout_ms=60_000)
