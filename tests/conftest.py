@@ -243,9 +243,6 @@ class Process:
             self.proc.wait()
 
 
-SMOKE_RECEPTANCE_LINE_M = 34.0   # m: long enough to centre wheel 3 of ALN668 (half the paper's line)
-
-
 def smoke_commands(tmp: Path) -> dict:
     """One cheap end-to-end run of each command: {name: (argv, output file or None)}."""
     short = ["--set", "settings.line_length=25"]
@@ -254,8 +251,8 @@ def smoke_commands(tmp: Path) -> dict:
                       "settings.corrugation_amplitude=0", "--out", tmp / "run.csv"], tmp / "run.csv"),
         "sweep": (["sweep", "aln668", "--from", "400", "--to", "450", "--step", "50", "--smooth", "--no-refine",
                    "--no-cache", *short, "--json", "--out", tmp / "sweep.csv"], tmp / "sweep.csv"),
-        "receptance": (["receptance", "aln668", "--excitation", "on-sleeper", "--json", "--set",
-                        f"settings.line_length={SMOKE_RECEPTANCE_LINE_M}"], None),
+        "receptance": (["receptance", "aln668", "--excitation", "on-sleeper", "--json", "--set",   # the
+                        f"settings.line_length={SERVER_LINE_M}"], None),        # browser tests' short line
         "keys": (["keys", "--json"], None),
         "plot": (["plot", "sweep", "aln668", "--from", "400", "--to", "450", "--step", "50", "--smooth",
                   "--no-refine", "--no-cache", *short, "--out", tmp / "sweep.html"], tmp / "sweep.html"),

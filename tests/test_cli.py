@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import SMOKE_RECEPTANCE_LINE_M
+from conftest import SERVER_LINE_M
 from reference import PAPER, pinned_pinned_hz, predicted_critical_speed_kmh, static_wheel_load
 
 import railviz
@@ -237,7 +237,7 @@ def test_smoke_sweep(smoke, simulated):
 @pytest.mark.smoke
 def test_smoke_receptance(smoke, receptance_of):
     s = smoke("receptance").json()
-    ref = receptance_of(ALN.with_overrides({"settings.line_length": SMOKE_RECEPTANCE_LINE_M}), "on-sleeper")
+    ref = receptance_of(ALN.with_overrides({"settings.line_length": SERVER_LINE_M}), "on-sleeper")
     assert s["peak_hz_direct"] == pytest.approx(ref.peak_hz_direct, rel=1e-9)
     assert s["peak_hz_full"] == pytest.approx(ref.peak_hz_full, rel=1e-9)
 

@@ -19,6 +19,11 @@ from railviz.model.excitation import Excitation, bridged, flat_depth, flat_drop,
 from railviz.model.irregularity import band_rms, generate, psd, read_profile_csv
 
 SMOOTH = {"settings.corrugation_amplitude": 0.0}
+# runs that compare two ways of giving the same rail head: a 30 m line (its Annex A sleeper at
+# 24.75 m), a defect at DEFECT_X that the leading bogie passes
+SHORT_LINE = 30.0
+SHORT = {**SMOOTH, "settings.line_length": SHORT_LINE}
+DEFECT_X = 25.0
 
 
 @pytest.fixture(autouse=True)
@@ -94,12 +99,12 @@ def test_measured_sine_profile_reproduces_the_corrugation(tmp_path):
     """A long-wavelength sine given as a measured CSV (sampled every 5 mm) and as the built-in
     corrugation give the same run (the kernel sees both through the same profile grid; the CSV's
     linear interpolation every 1 mm is off by a (2 pi dx / lambda)^2 / 8 = 1.5 nm)."""
-    x = np.arange(0.0, 30.01, 0.001)                     # a 30 m line
+    x = np.arange(0.0, SHORT_LINE + 0.01, 0.001)
     f = tmp_path / "sine.csv"
     np.savetxt(f, np.c_[x, 0.5e-3 * np.sin(2 * np.pi * x / 1.3)], delimiter=",", header="x_m,z_m", comments="")
-    a = railviz.simulate("aln668", 200, **{"settings.line_length": 30.0, "settings.corrugation_amplitude": 0.5e-3,
+    a = railviz.simulate("aln668", 200, **{**SHORT, "settings.corrugation_amplitude": 0.5e-3,
                                            "settings.corrugation_wavelength": 1.3})
-    b = railviz.simulate("aln668", 200, **SMOOTH, **{"settings.line_length": 30.0, "excitation.profile_file": str(f)})
+    b = railviz.simulate("aln668", 200, **SHORT, **{"excitation.profile_file": str(f)})
     assert a.delta_dyn > 1.05
     np.testing.assert_allclose(b.contact_force, a.contact_force, rtol=0, atol=2e-4 * a.R_static)
     assert b.delta_dyn == pytest.approx(a.delta_dyn, abs=1e-4)
@@ -166,15 +171,14 @@ def test_wheel_flat_impact_grows_with_speed():
 def test_short_defect_points_equal_the_same_dipped_joint():
     """A defect given as points (a V: -1:0 0:-2mm 1:0) is the dipped joint of the same shape (on a
     30 m line: the leading bogie passes it)."""
-    short = {**SMOOTH, "settings.line_length": 30.0}
-    a = railviz.simulate("aln668", 120, **short, **{"excitation.joint_depth": 2e-3, "excitation.joint_length": 2.0,
-                                                    "excitation.joint_position": 25.0})
-    b = railviz.simulate("aln668", 120, **short, **{"excitation.defect_points": "-1:0 0:-0.002 1:0",
-                                                    "excitation.defect_position": 25.0})
+    a = railviz.simulate("aln668", 120, **SHORT, **{"excitation.joint_depth": 2e-3, "excitation.joint_length": 2.0,
+                                                    "excitation.joint_position": DEFECT_X})
+    b = railviz.simulate("aln668", 120, **SHORT, **{"excitation.defect_points": "-1:0 0:-0.002 1:0",
+                                                    "excitation.defect_position": DEFECT_X})
     assert a.contact_force[:, 3].max() > 1.1 * a.R_static          # the joint is under the run
     np.testing.assert_allclose(b.contact_force, a.contact_force, rtol=0, atol=1e-9 * a.R_static)
-    c = railviz.simulate("aln668", 120, **short, **{"excitation.joint_angle": 4e-3, "excitation.joint_length": 2.0,
-                                                    "excitation.joint_position": 25.0})
+    c = railviz.simulate("aln668", 120, **SHORT, **{"excitation.joint_angle": 4e-3, "excitation.joint_length": 2.0,
+                                                    "excitation.joint_position": DEFECT_X})
     np.testing.assert_allclose(c.contact_force, a.contact_force, rtol=0, atol=1e-9 * a.R_static)
 
 
@@ -281,12 +285,11 @@ def test_the_wheel_reaches_into_a_v_as_its_geometry_says(depth, length):
 def test_a_defect_sharper_than_the_wheel_is_flagged():
     """10 mm deep over 20 mm: the wheel bridges it, and the run says so; the usual 2 mm over 2 m
     joint (the P2 case) is not flagged."""
-    sharp = {"excitation.joint_depth": 0.01, "excitation.joint_length": 0.02, "excitation.joint_position": 25.0}
-    usual = {"excitation.joint_depth": 2e-3, "excitation.joint_length": 2.0, "excitation.joint_position": 25.0}
-    kw = {**SMOOTH, "settings.line_length": 30.0}
-    flagged = [w for w in railviz.simulate("aln668", 100, **kw, **sharp).warnings if "sharper than the wheel" in w]
+    sharp = {"excitation.joint_depth": 0.01, "excitation.joint_length": 0.02, "excitation.joint_position": DEFECT_X}
+    usual = {"excitation.joint_depth": 2e-3, "excitation.joint_length": 2.0, "excitation.joint_position": DEFECT_X}
+    flagged = [w for w in railviz.simulate("aln668", 100, **SHORT, **sharp).warnings if "sharper than the wheel" in w]
     assert len(flagged) == 1 and "dipped joint" in flagged[0] and "10 mm deep" in flagged[0], flagged
-    assert not [w for w in railviz.simulate("aln668", 100, **kw, **usual).warnings if "sharper than the wheel" in w]
+    assert not [w for w in railviz.simulate("aln668", 100, **SHORT, **usual).warnings if "sharper than the wheel" in w]
     assert bridged(Excitation(pieces=[("rail defect", np.array([-0.05, 0.0, 0.05]), np.array([0.0, -0.01, 0.0]),
                                        0.1)]), 0.46)
 
