@@ -7,6 +7,7 @@ from __future__ import annotations
 import http.client
 import os
 import re
+import signal
 import socket
 import subprocess
 import sys
@@ -18,6 +19,9 @@ CHROMIUM = "/usr/bin/chromium"
 WARM_DONE = "railviz: warm-up done"    # the server's log lines (railviz.dashboard.app.WARM_DONE, WARM_READY)
 WARM_READY = "railviz: warm-up: ready:"
 READY_S = 120.0        # a first page on a loaded machine may take long: wait for it, not a fixed 2 s
+DUMP_HOOK = """import faulthandler, signal, sys
+faulthandler.register(signal.SIGUSR1, file=sys.stderr, all_threads=True)
+"""
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
 # text of a Panel pane whose host element has the CSS class ``cls`` (content lives in a shadow root)
 SHADOW_TEXT = """(cls) => {
@@ -63,6 +67,11 @@ class Server:
         self.url = f"http://127.0.0.1:{self.port}/app"
         self.log_path = Path(log_path)
         env = dict(os.environ, RAILVIZ_CACHE=str(cache_dir), **(env or {}))
+        # the server dumps its threads' stacks into its log on SIGUSR1 (see :meth:`diagnose`)
+        hook = self.log_path.parent / "dump_on_usr1"
+        hook.mkdir(exist_ok=True)
+        (hook / "sitecustomize.py").write_text(DUMP_HOOK)
+        env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(hook), env.get("PYTHONPATH")]))
         self.t_start = time.time()
         with open(self.log_path, "w") as log:      # a file, not a pipe: a full pipe would block the server
             self.proc = subprocess.Popen([sys.executable, "-m", "panel", "serve", "app.py", "--port",
@@ -100,6 +109,17 @@ class Server:
             if self.proc.poll() is not None or time.time() - t0 > timeout:
                 raise RuntimeError(f"the server's warm-up did not finish: {self.log_path.read_text()[-2000:]}")
             time.sleep(0.2)
+
+    def diagnose(self, lines: int = 60) -> str:
+        """The last ``lines`` lines of the server's log, then the stacks of its threads (dumped
+        into the log on SIGUSR1): what a failed browser test reports about the server (conftest.py)."""
+        log = self.log_path.read_text(errors="replace")
+        tail = "\n".join(log.splitlines()[-lines:])
+        if self.proc.poll() is not None:
+            return f"{tail}\n-- the server exited with code {self.proc.returncode}"
+        self.proc.send_signal(signal.SIGUSR1)
+        time.sleep(1.0)
+        return f"{tail}\n-- its threads now:\n{self.log_path.read_text(errors='replace')[len(log):]}"
 
     def stop(self) -> None:
         if self.proc.poll() is None:

@@ -306,6 +306,16 @@ def _background(request, tmp_path_factory):
         started.server.stop()
 
 
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """A failed browser test reports the server's threads and the end of its log."""
+    report = (yield).get_result()
+    if report.failed and item.get_closest_marker("browser") is not None:
+        started = item.funcargs.get("_background")
+        if started is not None and started.server is not None:
+            report.sections.append(("the dashboard server: threads and log", started.server.diagnose()))
+
+
 @pytest.fixture(scope="session", autouse=True)
 def _start_early(request):
     if not in_worker(request.config) and any(_uses_processes(i) for i in request.session.items):
