@@ -78,6 +78,10 @@ class Server:
                                           str(self.port), "--address", "127.0.0.1", *(["--warm"] if warm else [])],
                                          cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
 
+    def log(self) -> str:
+        """The server's output so far."""
+        return self.log_path.read_text(errors="replace")
+
     def answers(self) -> bool:
         """True once the server answers HTTP.  The root redirects to the app; the redirect is not
         followed (following it would open a session, which waits for the warm-up run)."""
@@ -96,7 +100,7 @@ class Server:
         while not self.answers():
             if self.proc.poll() is not None or time.time() - self.t_start > timeout:
                 self.stop()
-                raise RuntimeError(f"panel serve did not start: {self.log_path.read_text()[-2000:]}")
+                raise RuntimeError(f"panel serve did not start: {self.log()[-2000:]}")
             time.sleep(0.2)
         return time.time() - self.t_start
 
@@ -105,21 +109,21 @@ class Server:
         or with ``step`` (e.g. "aln668 sweep") that this step of it is (WARM_READY)."""
         line = WARM_DONE if step is None else f"{WARM_READY} {step} "
         t0 = time.time()
-        while line not in self.log_path.read_text(errors="replace"):
+        while line not in self.log():
             if self.proc.poll() is not None or time.time() - t0 > timeout:
-                raise RuntimeError(f"the server's warm-up did not finish: {self.log_path.read_text()[-2000:]}")
+                raise RuntimeError(f"the server's warm-up did not finish: {self.log()[-2000:]}")
             time.sleep(0.2)
 
     def diagnose(self, lines: int = 60) -> str:
         """The last ``lines`` lines of the server's log, then the stacks of its threads (dumped
         into the log on SIGUSR1): what a failed browser test reports about the server (conftest.py)."""
-        log = self.log_path.read_text(errors="replace")
+        log = self.log()
         tail = "\n".join(log.splitlines()[-lines:])
         if self.proc.poll() is not None:
             return f"{tail}\n-- the server exited with code {self.proc.returncode}"
         self.proc.send_signal(signal.SIGUSR1)
         time.sleep(1.0)
-        return f"{tail}\n-- its threads now:\n{self.log_path.read_text(errors='replace')[len(log):]}"
+        return f"{tail}\n-- its threads now:\n{self.log()[len(log):]}"
 
     def stop(self) -> None:
         if self.proc.poll() is None:
