@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import statistics
 import sys
 import tempfile
@@ -68,6 +69,7 @@ def measure(pg, handle, key, timeout_s=20.0):
     pg.evaluate("() => { window.__rvUpdates = []; }")
     handle.focus()
     t0 = pg.evaluate("() => performance.now()")
+    epoch = pg.evaluate("() => performance.timeOrigin") / 1e3 + t0 / 1e3
     handle.press(key)
     t_end = time.time() + timeout_s
     src = vc = None
@@ -78,7 +80,26 @@ def measure(pg, handle, key, timeout_s=20.0):
         if vc is None and pg.evaluate(VC_TEXT) != before:
             vc = (got[1] - t0) / 1e3
         time.sleep(0.01)
-    return src, vc
+    return src, vc, epoch
+
+
+def server_stages(rows, log: str) -> None:
+    """With RAILVIZ_TIMING=1: each change's stages from the server's log (epoch seconds; the page's
+    and the server's clocks are the same machine's): the key press to the server's settings change
+    (``seen_s``), to the curve handed to the page (``shown_s``, on the event loop; then the patch
+    goes out), and the curve's own computation (``computed_s``)."""
+    changed = [float(m) for m in re.findall(r"railviz-timing changed .* at=([0-9.]+)", log)]
+    shown = [(float(a), float(c)) for c, a in
+             re.findall(r"railviz-timing periodic curve: .* computed in ([0-9.]+) s, shown at=([0-9.]+)", log)]
+    for r in rows:
+        t = r["pressed_at"]
+        seen = next((c for c in changed if c >= t), None)
+        got = next(((a, c) for a, c in shown if seen is not None and a >= seen), None)
+        r["seen_s"] = None if seen is None else round(seen - t, 3)
+        r["shown_s"] = None if got is None else round(got[0] - t, 3)
+        r["computed_s"] = None if got is None else got[1]
+        print(f"{r['change']:2d} server saw the change after {r['seen_s']} s, handed the curve to the page after "
+              f"{r['shown_s']} s (computed in {r['computed_s']} s); the page's source after {r['source_s']} s")
 
 
 def main(argv=None) -> int:
@@ -108,9 +129,9 @@ def main(argv=None) -> int:
             handles = pg.locator(".noUi-handle")
             for i in range(args.changes):
                 which = 1 if i % 2 == 0 else 2            # pad, then ballast stiffness: each value new
-                src, vc = measure(pg, handles.nth(which), "ArrowRight")
+                src, vc, epoch = measure(pg, handles.nth(which), "ArrowRight")
                 rows.append({"change": i + 1, "slider": "pad" if which == 1 else "ballast", "source_s": src,
-                             "vc_text_s": vc, "vc": text(pg, "rv-periodic-vc")[:80]})
+                             "vc_text_s": vc, "vc": text(pg, "rv-periodic-vc")[:80], "pressed_at": epoch})
                 if not args.json:
                     print(f"{i + 1:2d} {rows[-1]['slider']:8s} source {src if src is None else f'{src:.3f}'} s, "
                           f"V_c text {vc if vc is None else f'{vc:.3f}'} s")
@@ -120,7 +141,9 @@ def main(argv=None) -> int:
     finally:
         server.stop()
         if os.environ.get("RAILVIZ_TIMING") == "1":          # the server's own timings
-            print("\n".join(ln for ln in server.log().splitlines() if "railviz-timing" in ln)[-4000:])
+            log = server.log()
+            print("\n".join(ln for ln in log.splitlines() if "railviz-timing" in ln)[-4000:])
+            server_stages(rows, log)
     src = [r["source_s"] for r in rows if r["source_s"] is not None]
     by_cost = sorted(costs.items(), key=lambda kv: -kv[1][0])
     vc = [r["vc_text_s"] for r in rows if r["vc_text_s"] is not None]

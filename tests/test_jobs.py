@@ -119,3 +119,38 @@ def test_jobs_end_at_their_next_progress_report_once_the_process_is_stopping(mon
         job.progress(2, 10)
     with pytest.raises(ServerStopping):
         LiveFirst().after_live(lambda: None)()
+
+
+def test_a_heavier_jobs_run_pauses_between_chunks_while_a_live_curve_is_pending(monkeypatch):
+    """A time-domain run inside a heavier job (the previous change's passage run) gives way to a
+    live curve asked for meanwhile: between chunks it waits while one is pending, and its results
+    are those of the run without pauses, bit for bit."""
+    import threading
+
+    import numpy as np
+
+    import railviz
+    from railviz.dashboard import jobs
+    from railviz.engine import integrate
+
+    short = {"settings.line_length": 40.0}
+    ref = railviz.simulate("aln668", 250.0, **short)
+    gate, pauses = jobs.LiveFirst(), []
+    hold, started = threading.Event(), threading.Event()
+    monkeypatch.setattr(jobs, "YIELD_CHUNK_S", 1e-12)          # a chunk of one step
+    wait = gate._pause
+
+    def pause():
+        pauses.append(hold.is_set())
+        if len(pauses) == 5:                                 # a live curve is asked for mid-run
+            threading.Thread(target=gate.submitted(lambda: (started.set(), hold.wait(5)))).start()
+            started.wait(5)
+            threading.Timer(0.2, hold.set).start()
+        wait()
+    monkeypatch.setattr(gate, "_pause", pause)
+    got = gate.after_live(lambda: railviz.simulate("aln668", 250.0, **short))()
+    assert len(pauses) == ref.n_steps                          # one pause a step (chunks of one step)
+    assert pauses[:5] == [False] * 5 and pauses[5]             # the run waited for the curve to end
+    for name in ("contact_force", "sleeper_deflection", "field_w"):
+        assert np.array_equal(getattr(ref, name), getattr(got, name)), name
+    assert integrate.chunk_steps(1008, 4, 1) > 1               # outside the job: the usual chunks again

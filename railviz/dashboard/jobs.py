@@ -65,8 +65,9 @@ class Job:
         return 1.0 if self.finished else self._fraction
 
 
-LIVE_FIRST_S = 0.4   # the longest a heavier job waits for the live periodic curves
+LIVE_FIRST_S = 0.4   # the longest a heavier job waits for the live periodic curves (at its start, and each pause)
 BURST_S = 0.03       # a heavier job started by the same change as a live curve waits this long for it
+YIELD_CHUNK_S = 0.04  # a time-domain run in a heavier job pauses for pending live curves this often [s]
 
 
 class LiveFirst:
@@ -75,7 +76,10 @@ class LiveFirst:
     curve needs (its 0.15 s became 0.5-1.8 s).  A live curve counts from its submission
     (:meth:`submitted`) to its end; the other pools' jobs wait :data:`BURST_S` (the same change's
     live curve is submitted within it), then while a live curve is pending or running, at most
-    :data:`LIVE_FIRST_S` in all."""
+    :data:`LIVE_FIRST_S` in all.  A time-domain run already going when a curve is asked for (the
+    previous change's passage run) pauses between chunks of :data:`YIELD_CHUNK_S` of kernel work
+    while a curve is pending, at most LIVE_FIRST_S each time
+    (:func:`railviz.engine.integrate.yielding`)."""
 
     def __init__(self):
         self._pending = 0
@@ -95,15 +99,28 @@ class LiveFirst:
                     self._cv.notify_all()
         return run
 
+    def wait_idle(self, timeout: float = LIVE_FIRST_S) -> None:
+        """Wait until no live curve is pending or running (at most ``timeout`` [s])."""
+        with self._cv:
+            self._cv.wait_for(lambda: self._pending == 0, timeout=timeout)
+
     def after_live(self, fn):
-        """``fn`` as a job that lets the live curves go first (waits at most LIVE_FIRST_S)."""
+        """``fn`` as a job that lets the live curves go first (waits at most LIVE_FIRST_S, and its
+        time-domain runs pause for them)."""
+        from railviz.engine.integrate import yielding
+
         def run(*args):
             check_running()
             time.sleep(BURST_S)
-            with self._cv:
-                self._cv.wait_for(lambda: self._pending == 0, timeout=LIVE_FIRST_S - BURST_S)
-            return fn(*args)
+            self.wait_idle(LIVE_FIRST_S - BURST_S)
+            with yielding(self._pause, YIELD_CHUNK_S):
+                return fn(*args)
         return run
+
+    def _pause(self) -> None:
+        check_running()
+        if self._pending:
+            self.wait_idle()
 
 
 LIVE = LiveFirst()

@@ -133,8 +133,8 @@ class PeriodicView(pn.viewable.Viewer):
             return
         c = job.result
         if TIMING:
-            LOG.warning("railviz-timing periodic curve: requested %.3f s ago, computed in %.3f s",
-                        time.perf_counter() - self._t_request, c.wall_s)
+            LOG.warning("railviz-timing periodic curve: requested %.3f s ago, computed in %.3f s, shown at=%.3f",
+                        time.perf_counter() - self._t_request, c.wall_s, time.time())
         if c.not_periodic:
             self._clear(c.not_periodic)
             return

@@ -45,10 +45,28 @@ def set_stop_event(event) -> None:
 
 
 def check_stop(step: int, of: int) -> None:
-    """Raise :class:`RunStopped` (at step ``step`` of ``of``) if this thread's stop event is set."""
+    """Raise :class:`RunStopped` (at step ``step`` of ``of``) if this thread's stop event is set;
+    else, inside :func:`yielding`, call its ``wait()`` (the thread gives way to other work)."""
     stop = getattr(_stop, "event", None)
     if stop is not None and stop.is_set():
         raise RunStopped(f"stopped at step {step} of {of}: the batch was interrupted")
+    wait = getattr(_stop, "wait", None)
+    if wait is not None:
+        wait()
+
+
+@contextmanager
+def yielding(wait, chunk_s: float):
+    """Runs integrated in this thread inside the block call ``wait()`` between chunks of about
+    ``chunk_s`` seconds of kernel work (instead of :data:`CHUNK_S`): a cooperative way for a run to
+    give the cores to more urgent work (the dashboard's live curve) while it is pending.  The
+    results do not depend on the chunking (the kernel resumes where it stopped)."""
+    before = getattr(_stop, "wait", None), getattr(_stop, "chunk_s", None)
+    _stop.wait, _stop.chunk_s = wait, float(chunk_s)
+    try:
+        yield
+    finally:
+        _stop.wait, _stop.chunk_s = before
 
 
 @contextmanager
@@ -171,7 +189,8 @@ def integrate(p: Prepared, wheel_x0, speed: float, n_steps: int, rec_dof, *, fie
 def chunk_steps(n_dof: int, n_wheels: int, batch: int) -> int:
     """Steps of one kernel call: about CHUNK_S seconds of work by the cost model (at least one
     step), so that a long run returns to Python, and to its signal handlers, that often."""
-    return max(1, int(CHUNK_S / (batch * ns_per_step(n_dof, max(1, n_wheels // N_WHEELS)) * 1e-9)))
+    chunk_s = getattr(_stop, "chunk_s", None) or CHUNK_S
+    return max(1, int(chunk_s / (batch * ns_per_step(n_dof, max(1, n_wheels // N_WHEELS)) * 1e-9)))
 
 
 def integrate_many(p: Prepared, wheel_x0, speeds, n_steps, rec_dof, *, field_every: int = 10,
