@@ -255,6 +255,27 @@ UNTICK = """(label) => {
 }"""
 
 
+CLICK_BUTTON = """(name) => {
+  function walk(r) {
+    for (const el of r.querySelectorAll('*')) {
+      if (!el.shadowRoot) continue;
+      const b = Array.from(el.shadowRoot.querySelectorAll('button')).find(x => x.textContent.trim() === name);
+      if (b) { b.click(); return true; }
+      if (walk(el.shadowRoot)) return true;
+    }
+    return false;
+  }
+  return walk(document);
+}"""
+UNTICK_AND_CLICK = ("([label, name]) => [(" + UNTICK + ")(label), (" + CLICK_BUTTON + ")(name)]")
+
+
+def untick_and_click(pg, label, button) -> None:
+    """Untick the Checkbox ``label`` and click the button ``button`` in one task of the page (no
+    wait between them: the click reaches the server within Panel's 50 ms debounce of the change)."""
+    assert pg.evaluate(UNTICK_AND_CLICK, [label, button]) == [True, True], (label, button)
+
+
 def untick(pg, label) -> None:
     """Untick the Checkbox widget labelled ``label`` (AssertionError if the page has none)."""
     assert pg.evaluate(UNTICK, label), f"no checkbox labelled {label!r}"

@@ -12,7 +12,7 @@ import re
 import time
 
 import pytest
-from browser_helpers import Page, skip_reason, untick, wait_change
+from browser_helpers import Page, skip_reason, untick_and_click, wait_change
 from browser_helpers import drag as _drag
 
 pytestmark = pytest.mark.browser
@@ -23,7 +23,7 @@ if skip_reason():
 
 
 def test_the_default_page_exports_offline_marks_a_stale_sweep_and_follows_the_controls(warm_server, browser,
-                                                                                        tmp_path):
+                                                                                        tmp_path, _background):
     """The default page once the server is warm:
 
     * the default sweep is on it when it opens (computed at start, no empty frame), with the
@@ -71,9 +71,11 @@ def test_the_default_page_exports_offline_marks_a_stale_sweep_and_follows_the_co
     # rows come from the cache the warm-up filled): the summary line says so
     step = p.pg.locator("select", has=p.pg.locator("option", has_text="50"))
     step.select_option("50")
-    untick(p.pg, "refine around the peaks")                   # every row from the cache
-    p.pg.get_by_role("button", name="Run the sweep").click()
+    # untick and click at once: Panel processes the pending change outside the document lock, where a
+    # plain Bokeh model changed (the URL's) raised Bokeh's RuntimeError and the sweep never started
+    untick_and_click(p.pg, "refine around the peaks", "Run the sweep")       # every row from the cache
     p.shows("(9 runs, 9 from the cache", timeout_ms=150_000)
+    assert "_pending_writes should be non-None" not in _background.server.log()
 
     # the speed slider: the indicators (and with them every Passage plot) change
     speed_text = p.pg.get_by_text("Speed V [km/h]").first.inner_text()

@@ -43,7 +43,7 @@ from railviz.dashboard.ground import GroundView
 from railviz.dashboard.passage import PassageView
 from railviz.dashboard.periodic import curve_job, map_job
 from railviz.dashboard.receptance import ReceptanceView, receptance_job
-from railviz.dashboard.runtime import in_server, notify, on_session
+from railviz.dashboard.runtime import in_one_patch, in_server, notify, on_session
 from railviz.dashboard.safe import esc
 from railviz.dashboard.schematic import SchematicView
 from railviz.dashboard.session import (
@@ -302,7 +302,7 @@ class Dashboard(pn.viewable.Viewer):
         self.long_note = pn.pane.Alert("", alert_type="info", visible=False, sizing_mode="stretch_width",
                                        css_classes=["rv-long"])
         self.cancel_button = pn.widgets.Button(label="Cancel this run", color="warning", visible=False, width=180)
-        self.cancel_button.on_click(lambda *_: self.cancel())
+        self.cancel_button.on_click(in_one_patch(self.cancel))
         self.csv = pn.widgets.FileDownload(callback=self._csv, filename="railviz-run.csv",
                                            label="Download the run (CSV)", color="light", sizing_mode="stretch_width")
         self.html = pn.widgets.FileDownload(callback=self._html, filename="railviz-plots.html",
@@ -438,7 +438,8 @@ class Dashboard(pn.viewable.Viewer):
     def _push_url(self):
         """Put the session's settings into the browser's URL (see URL_JS)."""
         self._url_count += 1
-        self.url_model.tags = [json.dumps({"q": self._wanted_search, "n": self._url_count})]
+        with hold(self._doc):        # a plain Bokeh model: safe outside the document lock (runtime._Held)
+            self.url_model.tags = [json.dumps({"q": self._wanted_search, "n": self._url_count})]
 
     def _file_names(self):
         m = self.model

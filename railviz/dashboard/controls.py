@@ -14,21 +14,19 @@ label too), and the box shows the value in effect again.  (A Bokeh number input 
 typed value to its bounds without a word, or show 5e-6 as 0.00001.)
 
 Every change made in the browser (a widget's value, a button) is applied under one document hold
-(:func:`held`, :func:`in_one_patch`): what it changes on the page (each section dimmed, the notices,
-the URL, the map's star) goes to the browser as ONE patch message.  Without it Panel sent each
+(:func:`~railviz.dashboard.runtime.held`, :func:`~railviz.dashboard.runtime.in_one_patch`):
+what it changes on the page (each section dimmed, the notices, the URL, the map's star) goes to
+the browser as ONE patch message.  Without it Panel sent each
 property as a message of its own (about 40 per slider step), and the browser laid out and restyled
 the whole page for each: 1.5-3 s of its main thread on the loaded 2-core machine, in front of the
 live periodic curve's update (measured: benchmarks/periodic_latency.py, README "Dashboard").
 """
 from __future__ import annotations
 
-from functools import cache
-
 import panel as pn
 import param
-from panel.io.document import hold
 
-from railviz.dashboard.runtime import notify
+from railviz.dashboard.runtime import held, in_one_patch, notify
 from railviz.dashboard.session import APPLIES, RANDOM_BAND_M, SessionModel, format_dt
 
 SLIDERS = ("speed_kmh", "pad_stiffness", "ballast_stiffness", "corrugation_amplitude", "corrugation_wavelength",
@@ -36,29 +34,6 @@ SLIDERS = ("speed_kmh", "pad_stiffness", "ballast_stiffness", "corrugation_ampli
 SELECTS = ("vehicle", "rail_head", "irregularity_class", "track_variation")
 HEADING = dict(margin=(10, 5, 0, 5))
 NOTE = {"font-size": "12px", "opacity": "0.75"}
-
-
-class _Held:
-    """A widget whose changes from the browser are applied under one hold of the document (see the
-    module docstring): Panel's own processing of a browser change (``_change_event``) does not hold."""
-
-    def _change_event(self, doc) -> None:
-        with hold(doc):
-            super()._change_event(doc)
-
-
-@cache
-def held(cls: type) -> type:
-    """``cls`` (a Panel widget class) whose browser changes go back to the browser as one patch."""
-    return type(f"Held{cls.__name__}", (_Held, cls), {})
-
-
-def in_one_patch(fn):
-    """``fn`` (a button's callback) with every change it makes sent to the browser as one patch."""
-    def run(*args):
-        with hold():
-            fn()
-    return run
 
 
 class Controls(pn.viewable.Viewer):

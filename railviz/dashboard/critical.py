@@ -26,7 +26,7 @@ from railviz.dashboard import runtime
 from railviz.dashboard.jobs import JobRegistry
 from railviz.dashboard.periodic_view import PeriodicView
 from railviz.dashboard.receptance import RECEPTANCES, prediction_for, receptance_key
-from railviz.dashboard.runtime import HIDDEN, dimmed, in_server, notify, on_session, show
+from railviz.dashboard.runtime import HIDDEN, dimmed, held, in_one_patch, in_server, notify, on_session, show
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, describe_changes, error_message
 from railviz.figures.sweep import PREDICTION_COLOR, SweepFigure, SweepPrediction
@@ -111,12 +111,13 @@ class CriticalSpeedView(pn.viewable.Viewer):
                             for k, v in settings.items()})
         self.figure = SweepFigure()
         self.periodic = PeriodicView(self.figure, model=m)      # the live periodic curve on the same figures
-        self.range_w = pn.widgets.IntRangeSlider.from_param(m.param.sweep_range, step=5, sizing_mode="stretch_width")
-        self.step_w = pn.widgets.Select.from_param(m.param.sweep_step, label="Step [km/h]", width=110)
-        self.refine_w = pn.widgets.Checkbox.from_param(m.param.refine, label="refine around the peaks",
+        self.range_w = held(pn.widgets.IntRangeSlider).from_param(m.param.sweep_range, step=5,
+                                                                  sizing_mode="stretch_width")
+        self.step_w = held(pn.widgets.Select).from_param(m.param.sweep_step, label="Step [km/h]", width=110)
+        self.refine_w = held(pn.widgets.Checkbox).from_param(m.param.refine, label="refine around the peaks",
                                                        margin=(32, 10, 0, 10))
         self.button = pn.widgets.Button(label="Run the sweep", color="primary", width=160)
-        self.button.on_click(self._start)
+        self.button.on_click(in_one_patch(self._start))
         self.progress = pn.indicators.Progress(value=0, max=100, sizing_mode="stretch_width", visible=False,
                                                bar_color="primary")
         self.status = pn.pane.Markdown("", css_classes=["rv-sweep-status"], sizing_mode="stretch_width")

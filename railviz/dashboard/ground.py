@@ -19,7 +19,7 @@ from railviz.config.ground import SoilLayer, available_soils, check_number, load
 from railviz.dashboard import runtime
 from railviz.dashboard.jobs import JobRegistry
 from railviz.dashboard.periodic import LIVE_SPEEDS
-from railviz.dashboard.runtime import HIDDEN, after_warmup, dimmed, in_server, notify, on_session, show
+from railviz.dashboard.runtime import HIDDEN, after_warmup, dimmed, held, in_server, notify, on_session, show
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, describe_changes, error_message
 from railviz.errors import UserError
@@ -94,8 +94,8 @@ class GroundView(pn.viewable.Viewer):
     def __init__(self, **params):
         super().__init__(**params)
         self.figure = GroundFigure()
-        self.soil_w = pn.widgets.Select.from_param(self.param.soil, width=220)
-        self.layers_w = pn.widgets.Tabulator(_table(load_soil(self.soil)), show_index=False, layout="fit_columns",
+        self.soil_w = held(pn.widgets.Select).from_param(self.param.soil, width=220)
+        self.layers_w = held(pn.widgets.Tabulator)(_table(load_soil(self.soil)), show_index=False, layout="fit_columns",
                                              sizing_mode="stretch_width", height=170, titles=COLUMNS)
         self.notice = pn.pane.Alert("", alert_type="warning", styles=dict(HIDDEN), css_classes=["rv-ground-stale"],
                                     sizing_mode="stretch_width")

@@ -12,7 +12,7 @@ import panel as pn
 import param
 from cachetools import LRUCache
 
-from railviz.dashboard.runtime import HIDDEN, dimmed, in_server, show, shown
+from railviz.dashboard.runtime import HIDDEN, dimmed, held, in_server, show, shown
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import RUNS, SessionModel, describe_changes, describe_placement, vehicle_label
 from railviz.figures.passage import AXES, PassageFigure
@@ -47,7 +47,7 @@ class PassageView(pn.viewable.Viewer):
         # runtime.show: its `value` is a change of css_classes, a layout of the whole page)
         self.spinner = pn.indicators.LoadingSpinner(value=True, styles=dict(HIDDEN), size=28, color="primary",
                                                     margin=(18, 10))
-        self.axis_w = pn.widgets.RadioButtonGroup.from_param(self.model.param.axis, options=list(AXES),
+        self.axis_w = held(pn.widgets.RadioButtonGroup).from_param(self.model.param.axis, options=list(AXES),
                                                              color="light", width=200)
         self.plots = pn.Column(sizing_mode="stretch_width")
         self._doc = pn.state.curdoc if in_server() else None

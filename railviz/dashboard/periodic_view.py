@@ -32,7 +32,7 @@ from railviz.dashboard.periodic import (
     own_point,
 )
 from railviz.dashboard.receptance import RECEPTANCES, prediction_for, receptance_key
-from railviz.dashboard.runtime import dimmed, in_server, on_session
+from railviz.dashboard.runtime import dimmed, in_one_patch, in_server, on_session
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, error_message
 from railviz.figures.sweep import PERIODIC_COLOR, SecondMethod
@@ -75,7 +75,7 @@ class PeriodicView(pn.viewable.Viewer):
                                                    bar_color="primary")
         self.map_plots = pn.Column(sizing_mode="stretch_width", css_classes=["rv-map"])
         self.map_button = pn.widgets.Button(label="Compute the V_c map", width=200)
-        self.map_button.on_click(lambda *_: self.request_map())
+        self.map_button.on_click(in_one_patch(self.request_map))
         if self.auto_map is None:
             self.auto_map = in_server()
         self.map_button.visible = not self.auto_map

@@ -17,7 +17,7 @@ import param
 
 from railviz.dashboard import runtime
 from railviz.dashboard.jobs import JobRegistry
-from railviz.dashboard.runtime import dimmed, in_server, notify, on_session
+from railviz.dashboard.runtime import dimmed, held, in_server, notify, on_session
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, describe_changes, error_message
 from railviz.figures.receptance import ReceptanceFigure, ReceptanceFigureData
@@ -75,11 +75,11 @@ class ReceptanceView(pn.viewable.Viewer):
     def __init__(self, **params):
         super().__init__(**params)
         self.figure = ReceptanceFigure()
-        self.exc_w = pn.widgets.RadioButtonGroup.from_param(self.model.param.excitation,
+        self.exc_w = held(pn.widgets.RadioButtonGroup).from_param(self.model.param.excitation,
                                                             options=list(EXCITATIONS), color="light")
         self.status = pn.pane.Markdown("", styles={"color": "#555"})
         self.table = pn.pane.Markdown("", sizing_mode="stretch_width")
-        self.player = pn.widgets.Player(start=0, end=FRAMES - 1, value=0, interval=60, loop_policy="loop",
+        self.player = held(pn.widgets.Player)(start=0, end=FRAMES - 1, value=0, interval=60, loop_policy="loop",
                                         show_loop_controls=False, width=360, show_value=False)
         self.plots = pn.Column(*(pn.pane.Bokeh(f, sizing_mode="stretch_width") for f in (self.figure.frf,
                                                                                           self.figure.record)),

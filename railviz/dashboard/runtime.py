@@ -15,6 +15,7 @@ import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import cache
 
 import panel as pn
 from panel.io.document import hold
@@ -124,6 +125,41 @@ def on_session(callback):
         except Exception:  # noqa: BLE001 - the session was closed meanwhile
             pass
     return call
+
+
+class _Held:
+    """A widget whose changes from the browser are applied under one hold of the document: Panel's own
+    processing of a browser change (``_change_event``) does not hold.  Two reasons:
+
+    * what one change does on the page (each section dimmed, the notices, the URL, the map's star) goes
+      to the browser as ONE patch message: without it Panel sent each property as a message of its own
+      (about 40 per slider step) and the browser laid out and restyled the whole page for each (1.5-3 s
+      of its main thread on the loaded 2-core machine; README "Dashboard");
+    * a change is safe when Panel processes it outside the document lock: a button clicked within
+      Panel's 50 ms debounce of a widget change makes Panel process that change in an asyncio task that
+      does not hold the lock, and a plain Bokeh model changed there (the URL's, a figure's) raised
+      Bokeh's "_pending_writes should be non-None" RuntimeError and lost the rest of the change (the
+      sweep never started: the flaky browser test).  Under a hold the events are collected and
+      written by Panel."""
+
+    def _change_event(self, doc) -> None:
+        with hold(doc):
+            super()._change_event(doc)
+
+
+@cache
+def held(cls: type) -> type:
+    """``cls`` (a Panel widget class) whose browser changes are applied under one document hold (:class:`_Held`)."""
+    return type(f"Held{cls.__name__}", (_Held, cls), {})
+
+
+def in_one_patch(fn):
+    """``fn()`` (a button's callback; its event is not passed) under one document hold: every change it
+    makes goes to the browser as one patch, and it is safe outside the document lock (:class:`_Held`)."""
+    def run(*_):
+        with hold():
+            fn()
+    return run
 
 
 def notify(message: str, level: str = "error", duration: int = 8000) -> None:
