@@ -140,7 +140,13 @@ class _Held:
       does not hold the lock, and a plain Bokeh model changed there (the URL's, a figure's) raised
       Bokeh's "_pending_writes should be non-None" RuntimeError and lost the rest of the change (the
       sweep never started: the flaky browser test).  Under a hold the events are collected and
-      written by Panel."""
+      written by Panel.
+
+    And without Panel's 50 ms debounce (``_debounce``): a browser change is processed on the next turn
+    of the event loop (what one message carries is still processed at once), 50 ms of the 0.3 s from a
+    slider step to the live periodic curve."""
+
+    _debounce = 0
 
     def _change_event(self, doc) -> None:
         with hold(doc):
