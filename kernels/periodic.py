@@ -119,55 +119,56 @@ def wheel_receptance(K, M, C, wheel_dof, omega, out):
 
 
 @jit
-def expand_mirror_pairs(G, pair, M, out):
-    """out[:, 4 (A n_e + B) + 2 a + b] = g(2A + a, 2B + b, eta) for every node pair (A, B): the
-    moving-frame kernel (railviz.periodic.solve) rebuilt from the blocks kept by the bay's mirror
-    symmetry, G (n, 4 n_blk): node pair (A, B)'s 2 x 2 block of DOFs (w, rotation) at columns 4
-    pair[A, B, 0] + (0, 1, 2, 3) if pair[A, B, 1] == 0, otherwise as the transposed block of its
-    mirror pair, lattice offset shifted by pair[A, B, 2] M and the rotation's sign flipped:
-    g(2A + a, 2B + b, eta) = s_a s_b g(2B' + b, 2A' + a, eta - pair[A, B, 2] M) (pair (n_e, n_e,
-    3) int64).  out (n, 4 n_e^2) [m/N]."""
+def expand_mirror_pairs(G, pair, M, n_kept, col):
+    """The node pairs the bay's mirror symmetry did not keep, appended to the kept ones: G (n, 4
+    n_all) [m/N], node pair (A, B)'s 2 x 2 block of DOFs (w, rotation) at columns 4 pair[A, B, 0]
+    + (0, 1, 2, 3) (< n_kept) if pair[A, B, 1] == 0, otherwise rebuilt here from its mirror pair's
+    transposed, lattice offset shifted by pair[A, B, 2] M and the rotation's sign flipped:
+    g(2A + a, 2B + b, eta) = s_a s_b g(2B' + b, 2A' + a, eta - pair[A, B, 2] M), into the next
+    free 4 columns from n_kept on (pair (n_e, n_e, 3) int64).  col (n_e, n_e) int64: the first
+    column of each node pair's block, entry (a, b) at col + 2 a + b (the layout
+    :func:`hill_rail_matrix` reads)."""
     n = G.shape[0]
     n_e = pair.shape[0]
+    c = n_kept
     for A in range(n_e):
         for B in range(n_e):
-            c = 4 * (A * n_e + B)
             t = 4 * pair[A, B, 0]
             if pair[A, B, 1] == 0:
-                for k in range(n):
-                    for x in range(4):
-                        out[k, c + x] = G[k, t + x]
-            else:
-                shift = (pair[A, B, 2] * M) % n
-                for k in range(n):
-                    kk = k - shift
-                    if kk < 0:
-                        kk += n
-                    out[k, c] = G[kk, t]
-                    out[k, c + 1] = -G[kk, t + 2]
-                    out[k, c + 2] = -G[kk, t + 1]
-                    out[k, c + 3] = G[kk, t + 3]
+                col[A, B] = t
+                continue
+            col[A, B] = c
+            shift = (pair[A, B, 2] * M) % n
+            for k in range(n):
+                kk = k - shift
+                if kk < 0:
+                    kk += n
+                G[k, c] = G[kk, t]
+                G[k, c + 1] = -G[kk, t + 2]
+                G[k, c + 2] = -G[kk, t + 1]
+                G[k, c + 3] = G[kk, t + 3]
+            c += 4
 
 
 @jit
-def hill_rail_matrix(G, n_e, pos, dof, weight, out):
+def hill_rail_matrix(G, col, pos, dof, weight, out):
     """out[i, j] = sum_(d, e) weight[i, d] weight[j, e] g(dof[i, d], dof[j, e], (pos[i, d] - pos[j, e]) mod n).
 
     g(a, b, eta): the track's moving-frame kernel on the lattice (railviz.periodic.solve), every
-    node pair, as :func:`expand_mirror_pairs` lays it out: G (n, 4 n_e^2), g(2A + a, 2B + b, eta)
-    at [eta, 4 (A n_e + B) + 2 a + b].  For each collocation point i (a wheel at a time sample)
-    the 4 rail DOFs its contact point loads, as :func:`contact_samples` lays them out: a node's w
-    and rotation at d = 0, 1 and the next node's at d = 2, 3 (pos[i, 1] = pos[i, 0], dof[i, 1] =
-    dof[i, 0] + 1, the same for 2, 3), each with its lattice coordinate ``pos`` (int64, 0 <= pos <
-    n), bay DOF ``dof`` (int64, even at d = 0, 2) and shape weight ``weight`` (each (n_pts, 4)).
-    out (n_pts, n_pts) [m/N]."""
+    node pair, as :func:`expand_mirror_pairs` lays it out: G (n, n_col), g(2A + a, 2B + b, eta)
+    at [eta, col[A, B] + 2 a + b] (col (n_e, n_e) int64).  For each collocation point i (a wheel
+    at a time sample) the 4 rail DOFs its contact point loads, as :func:`contact_samples` lays
+    them out: a node's w and rotation at d = 0, 1 and the next node's at d = 2, 3 (pos[i, 1] =
+    pos[i, 0], dof[i, 1] = dof[i, 0] + 1, the same for 2, 3), each with its lattice coordinate
+    ``pos`` (int64, 0 <= pos < n), bay DOF ``dof`` (int64, even at d = 0, 2) and shape weight
+    ``weight`` (each (n_pts, 4)).  out (n_pts, n_pts) [m/N]."""
     n = G.shape[0]
     n_pts = pos.shape[0]
     for i in range(n_pts):
         p0 = pos[i, 0]
         p2 = pos[i, 2]
-        c0 = 4 * n_e * (dof[i, 0] // 2)
-        c2 = 4 * n_e * (dof[i, 2] // 2)
+        A0 = dof[i, 0] // 2
+        A2 = dof[i, 2] // 2
         w0 = weight[i, 0]
         w1 = weight[i, 1]
         w2 = weight[i, 2]
@@ -175,19 +176,19 @@ def hill_rail_matrix(G, n_e, pos, dof, weight, out):
         for j in range(n_pts):
             s = 0.0
             for b in range(0, 4, 2):
-                cb = 4 * (dof[j, b] // 2)
+                B = dof[j, b] // 2
                 pb = pos[j, b]
                 v0 = weight[j, b]
                 v1 = weight[j, b + 1]
                 k = p0 - pb
                 if k < 0:
                     k += n
-                c = c0 + cb
+                c = col[A0, B]
                 s += w0 * (v0 * G[k, c] + v1 * G[k, c + 1]) + w1 * (v0 * G[k, c + 2] + v1 * G[k, c + 3])
                 k = p2 - pb
                 if k < 0:
                     k += n
-                c = c2 + cb
+                c = col[A2, B]
                 s += w2 * (v0 * G[k, c] + v1 * G[k, c + 1]) + w3 * (v0 * G[k, c + 2] + v1 * G[k, c + 3])
             out[i, j] = s
 
@@ -239,51 +240,56 @@ def add_block_circulant(out, C):
                     r[l] += row[M - 1 + k - l]
 
 
-@jit(inline=True)
-def _packed(accr, acci, tri, i, j):
-    """A[i, j] of the Hermitian A whose upper triangle is packed at tri[i, j] (tri symmetric)."""
-    e = tri[i, j]
-    return accr[e], (acci[e] if i <= j else -acci[e])
+@jit
+def modal_gaps(lam, omega, n_classes, gaps, near):
+    """gaps[r, p, k] = 1 / (lam[r, k] - omega_b^2) for the lattice point b = r + n_classes p (0
+    beyond the last point, b >= n): the modal sum's weights, the points grouped by Floquet phase
+    class r (the rail's modes of :meth:`railviz.model.bloch.BlochCell.rail_modes`).  lam (N, n_k)
+    [rad^2/s^2], omega (n,) [rad/s], gaps (N, n_p, n_k) with N n_p >= n [s^2/rad^2]; near[b] =
+    True where omega_b^2 lies within 1e-7 (relative) of a mode's lambda_k: there the sum loses
+    digits and the caller inverts D_b directly."""
+    nk = lam.shape[1]
+    n = omega.shape[0]
+    for r in range(gaps.shape[0]):
+        for p in range(gaps.shape[1]):
+            b = r + n_classes * p
+            if b >= n:
+                for k in range(nk):
+                    gaps[r, p, k] = 0.0
+                continue
+            w2 = omega[b] * omega[b]
+            close = False
+            for k in range(nk):
+                gap = lam[r, k] - w2
+                if abs(gap) <= 1e-7 * lam[r, k]:
+                    close = True
+                gaps[r, p, k] = 1.0 / gap
+            near[b] = close
 
 
 @jit
-def bloch_inverse_modal(lam, Pr, Pi, tri, cls, omega, support, k_ref, rows, cols, out, near):
-    """out[b, t] = conj(D_b^-1)[rows[t], cols[t]], D_b as :func:`bloch_inverse`, from the rail's
-    modes at the Floquet phase of class ``cls[b]``: with A = K_r(theta) + k_ref e0 e0^T - omega^2
-    M_r(theta) = Phi (Lambda - omega^2) Phi^H (Hermitian, Phi^H M_r Phi = I), A^-1 = sum_k P_k /
-    (lambda_k - omega^2), P_k = phi_k phi_k^H, and the support's rank-one remainder by
-    Sherman-Morrison: D^-1 = A^-1 - c g g^H, g = A^-1 e0, c = delta / (1 + delta g_0), delta =
-    support_b - k_ref.  lam (n_c, n_k) [rad^2/s^2]; Pr, Pi (n_c, n_k, n_u) the real and imaginary
-    parts of P_k's upper triangle, entry (i, j), i <= j, at tri[i, j] (tri (m, m) int64,
-    symmetric); cls (n,) int64, omega (n,) [rad/s], support (n,) complex [N/m], k_ref [N/m], rows,
-    cols (n_out,) int64, out (n, n_out) complex [m/N].  near[b] = True where omega_b^2 lies within
-    1e-7 (relative) of a mode's lambda_k: there the sum loses digits and the caller inverts D_b
-    directly."""
-    nk = lam.shape[1]
-    nu = Pr.shape[2]
-    accr = np.empty(nu)
-    acci = np.empty(nu)
-    d = np.empty(nk)
-    for b in range(omega.shape[0]):
-        r = cls[b]
-        w2 = omega[b] * omega[b]
-        close = False
-        for k in range(nk):
-            gap = lam[r, k] - w2
-            if abs(gap) <= 1e-7 * lam[r, k]:
-                close = True
-            d[k] = 1.0 / gap
-        near[b] = close
-        for e in range(nu):
-            accr[e] = 0.0
-            acci[e] = 0.0
-        for k in range(nk):           # entry by entry: SIMD without reassociation
-            dk = d[k]
-            for e in range(nu):
-                accr[e] += Pr[r, k, e] * dk
-                acci[e] += Pi[r, k, e] * dk
-        # c = delta / (1 + delta g0), g0 = A^-1[0, 0] real
-        g0 = accr[tri[0, 0]]
+def modal_support(X, n_classes, support, k_ref, rows, cols, out):
+    """out[b, t] = conj(D_b^-1)[rows[t], cols[t]] from the rail's part A_b^-1 = sum_k P_k / (lam_k
+    - omega_b^2) and the support's rank-one remainder by Sherman-Morrison: D^-1 = A^-1 - c g g^H,
+    g = A^-1 e0, c = delta / (1 + delta g_0), delta = support_b - k_ref (A Hermitian, g_0 real).
+    X (N, n_p, 2 (n_out + m)): for the lattice point b = r + n_classes p, X[r, p, t] + i X[r, p,
+    n_out + m + t] = A_b^-1[rows[t], cols[t]] (t < n_out) and g_i at t = n_out + i (i < m): the
+    modal sum of :func:`modal_gaps`' weights (one product per phase class).  support (n,)
+    complex [N/m], k_ref [N/m], rows, cols (n_out,) int64, out (n, n_out) complex [m/N]."""
+    n_out = rows.shape[0]
+    m = X.shape[2] // 2 - n_out
+    im = n_out + m
+    gr = np.empty(m)
+    gi = np.empty(m)
+    ur = np.empty(m)
+    ui = np.empty(m)
+    for b in range(support.shape[0]):
+        x = X[b % n_classes, b // n_classes]
+        for i in range(m):
+            gr[i] = x[n_out + i]
+            gi[i] = x[im + n_out + i]
+        # c = delta / (1 + delta g0)
+        g0 = gr[0]
         dr = support[b].real - k_ref
         di = support[b].imag
         er = 1.0 + dr * g0
@@ -291,12 +297,13 @@ def bloch_inverse_modal(lam, Pr, Pi, tri, cls, omega, support, k_ref, rows, cols
         den = er * er + ei * ei
         cr = (dr * er + di * ei) / den
         ci = (di * er - dr * ei) / den
-        for t in range(rows.shape[0]):
+        for i in range(m):
+            ur[i] = cr * gr[i] - ci * gi[i]
+            ui[i] = cr * gi[i] + ci * gr[i]
+        for t in range(n_out):
             i = rows[t]
             j = cols[t]
-            ar, ai = _packed(accr, acci, tri, i, j)
-            gr, gi = _packed(accr, acci, tri, i, 0)      # g_i = A[i, 0]
-            hr, hi = _packed(accr, acci, tri, 0, j)      # conj(g_j) = A[0, j]
-            ur = cr * gr - ci * gi
-            ui = cr * gi + ci * gr
-            out[b, t] = complex(ar - (ur * hr - ui * hi), -(ai - (ur * hi + ui * hr)))
+            # A[i, j] - u_i conj(g_j), conjugated
+            hr = gr[j]
+            hi = -gi[j]
+            out[b, t] = complex(x[t] - (ur[i] * hr - ui[i] * hi), -(x[im + t] - (ur[i] * hi + ui[i] * hr)))

@@ -105,7 +105,7 @@ def test_the_kernel_kept_by_mirror_symmetry_is_the_whole_kernel(n_e):
     Z = np.linalg.inv(cell.dynamic_stiffness(theta, omega))
     ref = np.fft.irfft(np.conj(Z), n, axis=0)
     tk = track_kernel(cell, v, N, M)
-    assert tk.G.shape[1] < cell.n_rail ** 2
+    assert cell.mirror_pairs()[1].size < cell.n_rail ** 2       # only the kept entries are transformed
     np.testing.assert_allclose(tk.full(), ref, rtol=0, atol=1e-10 * np.abs(ref).max())
     np.testing.assert_allclose(tk.rail, Z[:, 0, :].T, rtol=1e-10, atol=1e-12 * np.abs(Z).max())
     np.testing.assert_allclose(tk.sleeper, t_s * Z[:, 0, :].T, rtol=1e-10, atol=1e-12 * np.abs(Z).max())
@@ -119,7 +119,7 @@ def test_the_kernel_kept_by_mirror_symmetry_is_the_whole_kernel(n_e):
     contact_samples(q0, M, n_e, cell.element_length, cell.phi, cell.EI, cell.kGA, pos, dof, wgt, cloc)
     pos %= n
     R = np.empty((n_pts, n_pts))
-    hill_rail_matrix(tk.expanded(), n_e, pos, dof, wgt, R)
+    hill_rail_matrix(tk.G, tk.col, pos, dof, wgt, R)
     k = (pos[:, None, :, None] - pos[None, :, None, :]) % n
     R_ref = np.einsum("id,je,ijde->ij", wgt, wgt, ref[k, dof[:, None, :, None], dof[None, :, None, :]])
     np.testing.assert_allclose(R, R_ref, rtol=0, atol=1e-10 * np.abs(R_ref).max())
@@ -280,3 +280,18 @@ def test_a_train_agrees_with_its_time_domain_run(simulated):
     assert abs(s.z_sl / td.z_sl - 1) < 0.03
     assert abs(s.delta_dyn / td.delta_dyn - 1) < 0.03
     assert abs(s.force.mean(axis=1) / s.static_load - 1).max() < 1e-9      # the mean forces are the static loads
+
+
+def test_the_transposed_lapack_solve_equals_numpys():
+    """solve._solve (LAPACK's LU of the C-ordered matrix's Fortran view, A^T, and the transposed
+    solve) against numpy.linalg.solve on a non-symmetric matrix; a singular one raises."""
+    from railviz.periodic.solve import _solve
+
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((23, 23)) + 5 * np.eye(23)
+    A[0, 1] += 4.0                                   # clearly non-symmetric
+    b = rng.standard_normal(23)
+    ref = np.linalg.solve(A, b)
+    np.testing.assert_allclose(_solve(A.copy(), b), ref, rtol=1e-12, atol=1e-14)
+    with pytest.raises(np.linalg.LinAlgError):
+        _solve(np.zeros((3, 3)), np.ones(3))

@@ -100,12 +100,10 @@ class BlochCell:
 
     def rail_modes(self, n_phases: int):
         """The modes of the rail on the spring k_ref = :attr:`reference_support` at node 0 at the N =
-        ``n_phases`` Floquet phases theta_r = -2 pi r / N: (lam (N, n_r) [rad^2/s^2], Pr, Pi (N, n_r,
-        n_u), tri (n_r, n_r) int64) with (K_r(theta_r) + k_ref e0 e0^T) phi_k = lam_k M_r(theta_r)
-        phi_k, phi_k^H M_r phi_k = 1, and Pr + i Pi = phi_k[i] conj(phi_k[j]) at [r, k, tri[i, j]]
-        for i <= j (the upper triangle of the Hermitian P_k, n_u = n_r (n_r + 1) / 2 entries; tri
-        symmetric): the rail part of D^-1 = sum_k P_k / (lam_k - omega^2) for the support's
-        remainder to correct (:func:`railviz_kernels.periodic.bloch_inverse_modal`).  Once per N."""
+        ``n_phases`` Floquet phases theta_r = -2 pi r / N: (lam (N, n_r) [rad^2/s^2], phi (N, n_r,
+        n_r) complex, mode k in column k) with (K_r(theta_r) + k_ref e0 e0^T) phi_k = lam_k
+        M_r(theta_r) phi_k, phi_k^H M_r phi_k = 1: the rail part of D^-1 = sum_k phi_k phi_k^H /
+        (lam_k - omega^2) for the support's remainder to correct (:meth:`modal_columns`).  Once per N."""
         got = self.cache.get(n_phases)
         if got is None:
             theta = -2.0 * np.pi * np.arange(n_phases) / n_phases
@@ -113,15 +111,30 @@ class BlochCell:
             K[:, 0, 0] += self.reference_support
             e = np.exp(1j * theta)[:, None, None]
             M = self.M0 + e * self.M1 + np.conj(e) * self.M1.T
-            iu, ju = np.triu_indices(self.n_rail)
-            tri = np.zeros((self.n_rail, self.n_rail), np.int64)
-            tri[iu, ju] = tri[ju, iu] = np.arange(iu.size)
             lam = np.empty((n_phases, self.n_rail))
-            P = np.empty((n_phases, self.n_rail, iu.size), complex)
+            phi = np.empty((n_phases, self.n_rail, self.n_rail), complex)
             for r in range(n_phases):
-                lam[r], phi = scipy.linalg.eigh(K[r], M[r])
-                P[r] = (phi[iu, :] * np.conj(phi[ju, :])).T
-            got = self.cache[n_phases] = (lam, np.ascontiguousarray(P.real), np.ascontiguousarray(P.imag), tri)
+                lam[r], phi[r] = scipy.linalg.eigh(K[r], M[r])
+            got = self.cache[n_phases] = (lam, phi)
+        return got
+
+    def modal_columns(self, n_phases: int, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """P (N, n_r, 2 (n_out + n_r)) real: mode k's share of the entries (rows[t], cols[t]) and
+        of column 0 of A^-1 = sum_k phi_k phi_k^H / (lam_k - omega^2) (:meth:`rail_modes`),
+        phi_k[rows[t]] conj(phi_k[cols[t]]) at [r, k, t] and phi_k[i] conj(phi_k[0]) at [r, k,
+        n_out + i], the real parts first, then the imaginary: the modal sum at every lattice point
+        of a phase class one matrix product (:func:`railviz_kernels.periodic.modal_support`).
+        Once per (N, rows, cols)."""
+        key = ("columns", n_phases, rows.tobytes(), cols.tobytes())
+        got = self.cache.get(key)
+        if got is None:
+            phi = self.rail_modes(n_phases)[1]
+            i = np.concatenate([rows, np.arange(self.n_rail)])
+            j = np.concatenate([cols, np.zeros(self.n_rail, np.int64)])
+            P = phi[:, i, :] * np.conj(phi[:, j, :])              # (N, n_c, n_k)
+            P = np.concatenate([P.real, P.imag], axis=1).transpose(0, 2, 1)
+            got = self.cache[key] = np.ascontiguousarray(P)
+            got.flags.writeable = False
         return got
 
     def mirror_pairs(self):

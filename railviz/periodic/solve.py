@@ -34,10 +34,13 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
+import scipy.fft
+from scipy.linalg.lapack import dgetrf, dgetrs
 
 from railviz.config.scenario import Scenario, load_scenario
 from railviz.errors import UserError
@@ -47,10 +50,11 @@ from railviz.model.vehicle import VehicleModel, assemble_train
 from railviz_kernels.periodic import (
     add_block_circulant,
     bloch_inverse,
-    bloch_inverse_modal,
     contact_samples,
     expand_mirror_pairs,
     hill_rail_matrix,
+    modal_gaps,
+    modal_support,
     wheel_receptance,
 )
 
@@ -82,6 +86,34 @@ def _blas():
 def one_blas_thread():
     """A context in which BLAS runs on one thread (the controller is found once: ~10 us a use)."""
     return _blas().limit(limits=1, user_api="blas")
+
+
+class _Workspace(threading.local):
+    """Each thread's arrays for the per-speed work of :func:`steady_state_unlimited`, kept from one
+    speed to the next: a steady state's few megabytes allocated afresh each time would be handed
+    back to the system and faulted in again at every speed (~800 page faults, about as long as
+    the work)."""
+
+    def __init__(self):
+        self.arrays = {}
+
+    def get(self, name: str, shape: tuple, dtype=float) -> np.ndarray:
+        """An uninitialised array of ``shape`` and ``dtype`` under ``name`` (the same memory at
+        the next call with the same name, shape and dtype)."""
+        key = (name, shape, np.dtype(dtype).char)
+        got = self.arrays.get(key)
+        if got is None:
+            if len(self.arrays) > 64:
+                self.arrays.clear()
+            got = self.arrays[key] = np.empty(shape, dtype)
+        return got
+
+
+def _fresh(name: str, shape: tuple, dtype=float) -> np.ndarray:
+    return np.empty(shape, dtype)
+
+
+_WORK = _Workspace()
 
 
 class PeriodicError(UserError):
@@ -246,46 +278,54 @@ def _upsample(x: np.ndarray, factor: int) -> np.ndarray:
 class TrackKernel(NamedTuple):
     """The track's side on the lattice of N bays x M instants (:func:`track_kernel`)."""
 
-    G: np.ndarray        # (N M, 4 n_blk) real [m/N]: the moving-frame kernel's node-pair blocks kept
-    pair: np.ndarray     # (n_e, n_e, 3) int64: where each node pair's block is (BlochCell.mirror_pairs)
+    G: np.ndarray        # (N M, 4 n_e^2) real [m/N]: the moving-frame kernel, node pair (A, B)'s block at col[A, B]
+    col: np.ndarray      # (n_e, n_e) int64: g(2A + a, 2B + b, eta) at G[eta, col[A, B] + 2 a + b]
     rail: np.ndarray     # (n_r, N M // 2 + 1) complex [m/N]: row 0 (the rail over the sleeper) of D^-1
-    sleeper: np.ndarray  # (n_r, N M // 2 + 1) complex [m/N]: the sleeper's row
-    block: np.ndarray    # (n_r, N M // 2 + 1) complex [m/N]: the ballast block's (the ground under it on a soil)
-    M: int
+    t_s: np.ndarray      # (N M // 2 + 1,) complex [-]: the sleeper's transfer factor (sleeper = t_s w0)
+    t_b: np.ndarray      # (N M // 2 + 1,) complex [-]: the block's (block = t_b sleeper; the ground under it on a soil)
 
-    def expanded(self) -> np.ndarray:
-        """G (N M, 4 n_e^2) [m/N] with every node pair, g(2A + a, 2B + b, eta) at [eta, 4 (A n_e + B) +
-        2 a + b] (the layout :func:`railviz_kernels.periodic.hill_rail_matrix` reads)."""
-        n_e = self.pair.shape[0]
-        out = np.empty((self.G.shape[0], 4 * n_e * n_e))
-        expand_mirror_pairs(self.G, self.pair, self.M, out)
-        return out
+    @property
+    def sleeper(self) -> np.ndarray:
+        """(n_r, N M // 2 + 1) complex [m/N]: the sleeper's row of D^-1."""
+        return self.t_s * self.rail
+
+    @property
+    def block(self) -> np.ndarray:
+        """(n_r, N M // 2 + 1) complex [m/N]: the ballast block's row of D^-1."""
+        return self.t_b * self.t_s * self.rail
 
     def full(self) -> np.ndarray:
         """G (N M, n_r, n_r) [m/N] with every entry, g(a, b, eta) at [eta, a, b]."""
-        n_e = self.pair.shape[0]
-        return self.expanded().reshape(-1, n_e, n_e, 2, 2).transpose(0, 1, 3, 2, 4).reshape(-1, 2 * n_e, 2 * n_e)
+        n_e = self.col.shape[0]
+        c = self.col[:, None, :, None] + 2 * np.arange(2)[None, :, None, None] + np.arange(2)[None, None, None, :]
+        return self.G[:, c.reshape(2 * n_e, 2 * n_e)]
 
 
-def track_kernel(cell: BlochCell, speed: float, N: int, M: int, ground=None) -> TrackKernel:
-    """The track's side on the lattice of N bays x M instants.  G[eta] is the rail DOFs' response
-    at lattice offset eta (eta = cells x M - samples: the receiver's position minus the source's
-    at emission, in 1/M bays) to a unit impulse series of the moving-frame period, the node pairs
-    up to the bay's mirror symmetry; the rows are those of the inverse dynamic stiffness at
-    frequency q omega_0 / N, q >= 0 (the negative ones are their conjugates: D(-theta, -omega) =
-    conj D(theta, omega)); ``ground`` a soil: the block's row is the ground surface under it."""
+def track_kernel(cell: BlochCell, speed: float, N: int, M: int, ground=None, work=_fresh) -> TrackKernel:
+    """The track's side on the lattice of N bays x M instants.  g(a, b, eta) is the rail DOFs'
+    response at lattice offset eta (eta = cells x M - samples: the receiver's position minus the
+    source's at emission, in 1/M bays) to a unit impulse series of the moving-frame period,
+    computed for the node pairs up to the bay's mirror symmetry and the others rebuilt from them
+    (:func:`railviz_kernels.periodic.expand_mirror_pairs`); the rows are those of the inverse
+    dynamic stiffness at frequency q omega_0 / N, q >= 0 (the negative ones are their conjugates:
+    D(-theta, -omega) = conj D(theta, omega)); ``ground`` a soil: the block's row is the ground
+    surface under it.  ``work(name, shape, dtype)`` gives the arrays (default: new ones; the
+    steady state's thread workspace reuses them, so its kernel lives until the thread's next)."""
     n = N * M
     q, theta = _lattice(N, M)
     omega = (2.0 * np.pi * speed / (cell.bay * N)) * q
     k_s, t_s, t_b = cell.support(theta, omega, ground)
     pair, rows, cols, row0 = cell.mirror_pairs()
-    Zc = bloch_inverse_conj(cell, N, theta, omega, k_s, rows, cols)
+    Zc = bloch_inverse_conj(cell, N, theta, omega, k_s, rows, cols, work)
     if not np.all(np.isfinite(Zc[:, 0])):
         raise PeriodicError(f"the periodic track is singular at {speed * 3.6:g} km/h (a resonance without damping)")
-    # G[eta] = (1/n) sum_q Z_q exp(-2 pi i q eta / n) over all q: the inverse real FFT of conj(Z)
-    G = np.fft.irfft(Zc, n, axis=0)
-    rail = np.conj(Zc[:, row0]).T
-    return TrackKernel(G, pair, rail, t_s * rail, t_b * t_s * rail, M)
+    # g[eta] = (1/n) sum_q Z_q exp(-2 pi i q eta / n) over all q: the inverse real FFT of conj(Z)
+    n_e = cell.n_elements
+    G = work("G", (n, 4 * n_e * n_e))
+    np.fft.irfft(Zc, n, axis=0, out=G[:, :rows.size])
+    col = np.empty((n_e, n_e), np.int64)
+    expand_mirror_pairs(G, pair, M, rows.size, col)
+    return TrackKernel(G, col, np.conj(Zc[:, row0]).T, t_s, t_b)
 
 
 @functools.lru_cache(maxsize=64)
@@ -306,16 +346,20 @@ def _lattice(N: int, M: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def bloch_inverse_conj(cell: BlochCell, N: int, theta: np.ndarray, omega: np.ndarray, k_s: np.ndarray,
-                       rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+                       rows: np.ndarray, cols: np.ndarray, work=_fresh) -> np.ndarray:
     """conj(D^-1)[rows, cols] (n, n_out) [m/N] at the lattice points theta = -2 pi q / N, omega (n,),
     support k_s (n,) (:meth:`BlochCell.support`), q = 0, 1, ...: from the rail's modes at the N
-    phases (:meth:`BlochCell.rail_modes`, once per N) and the support's rank-one remainder; the few
-    points next to a rail mode (omega^2 within 1e-7 of it) by direct inversion."""
-    lam, Pr, Pi, tri = cell.rail_modes(N)
-    Zc = np.empty((omega.size, rows.size), complex)
-    near = np.empty(omega.size, bool)
-    bloch_inverse_modal(lam, Pr, Pi, tri, _phase_class(N, omega.size), omega, k_s, cell.reference_support, rows, cols,
-                        Zc, near)
+    phases (:meth:`BlochCell.modal_columns`, once per N; one matrix product per phase class) and
+    the support's rank-one remainder; the few points next to a rail mode (omega^2 within 1e-7 of
+    it) by direct inversion; ``work`` as for :func:`track_kernel`."""
+    lam = cell.rail_modes(N)[0]
+    P = cell.modal_columns(N, rows, cols)
+    gaps = work("gaps", (N, -(-omega.size // N), lam.shape[1]))
+    near = work("near", (omega.size,), bool)
+    modal_gaps(lam, omega, N, gaps, near)
+    X = np.matmul(gaps, P, out=work("X", gaps.shape[:2] + P.shape[2:]))
+    Zc = work("Zc", (omega.size, rows.size), complex)
+    modal_support(X, N, k_s, cell.reference_support, rows, cols, Zc)
     if near.any():
         idx = np.flatnonzero(near)
         Z = np.empty((cell.n_rail, cell.n_rail, idx.size), complex)
@@ -324,14 +368,15 @@ def bloch_inverse_conj(cell: BlochCell, N: int, theta: np.ndarray, omega: np.nda
     return Zc
 
 
-def lattice_histories(source: np.ndarray, *Ys: np.ndarray) -> list[np.ndarray]:
-    """h[eta] = sum_eta' sum_r g_r(eta - eta') source[r, eta'] for each kernel g of ``Ys``: the
-    circular convolution over the lattice with g whose half spectrum is Y (n_r, n // 2 + 1)
-    (g_r(eta) = (1/n) sum_q Y_rq exp(-2 pi i q eta / n)); ``source`` (n_r, n) real, transformed
-    once.  Returns [(n,) real] in the order of ``Ys``."""
+def lattice_histories(source: np.ndarray, Y: np.ndarray, *factors: np.ndarray) -> list[np.ndarray]:
+    """h[eta] = sum_eta' sum_r g_r(eta - eta') source[r, eta'] for each kernel g of half spectrum
+    f_q Y_rq, f one of ``factors`` ((n // 2 + 1,) or a scalar): the circular convolution over the
+    lattice (g_r(eta) = (1/n) sum_q f_q Y_rq exp(-2 pi i q eta / n)); ``source`` (n_r, n) real,
+    Y (n_r, n // 2 + 1) complex.  Returns [(n,) real] in the order of ``factors``."""
     n = source.shape[-1]
-    S = np.fft.rfft(source, axis=-1)                    # conj: sum_eta' source exp(+2 pi i q eta' / n)
-    return [np.fft.irfft(np.einsum("rq,rq->q", np.conj(Y), S), n) for Y in Ys]
+    S = scipy.fft.rfft(source, axis=-1)                 # conj: sum_eta' source exp(+2 pi i q eta' / n)
+    U = np.einsum("rq,rq->q", np.conj(Y), S)
+    return list(scipy.fft.irfft(np.conj(np.stack(np.broadcast_arrays(*factors, U)[:-1])) * U, n, axis=-1))
 
 
 def _lattice_source(pos, dof, wgt, F, n_rail: int, n: int) -> np.ndarray:
@@ -397,12 +442,14 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
     if N * cell.bay < model.train_length + cell.bay:
         raise PeriodicError(f"n_bays = {N} is not allowed: the ring ({N * cell.bay:g} m) must be longer than the "
                             f"train ({model.train_length:g} m)")
-    tk = track_kernel(cell, speed, N, M, ground)
+    work = _WORK.get
+    tk = track_kernel(cell, speed, N, M, ground, work)
     co = _collocation(model, N, M)
     n_pts = nw * M
-    A = np.zeros((n_pts + nw, n_pts + nw))
+    A = work("A", (n_pts + nw, n_pts + nw))
+    A[n_pts:, n_pts:] = 0.0
     R = A[:n_pts, :n_pts]
-    hill_rail_matrix(tk.expanded(), cell.n_elements, co.pos, co.dof, co.wgt, R)
+    hill_rail_matrix(tk.G, tk.col, co.pos, co.dof, co.wgt, R)
     R_rail = R.copy()
     omega0 = 2.0 * np.pi * speed / cell.bay
     Hc = vehicle_circulant(model.vehicle, omega0, M)          # (M, nw, nw)
@@ -412,15 +459,26 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
     A[n_pts:, :n_pts] = co.mean_height.T / -M                 # mean force = static load
     rhs = np.zeros(n_pts + nw)
     rhs[n_pts:] = model.static_load
-    x = np.linalg.solve(A, rhs)
+    x = _solve(A, rhs)
     F = x[:n_pts].reshape(nw, M)
     rail = (R_rail @ x[:n_pts] + co.cloc * x[:n_pts]).reshape(nw, M)
     # the sleeper of bay 0 over one ring period: a circular convolution of the wheels' loads on the
     # lattice with the sleeper's kernel, done in the frequency domain
     source = _lattice_source(co.pos, co.dof, co.wgt, F.reshape(-1), cell.n_rail, N * M)
-    h, hb = lattice_histories(source, tk.sleeper, tk.block)
+    h, hb = lattice_histories(source, tk.rail, tk.t_s, tk.t_b * tk.t_s)
     return SteadyState(float(speed), cell.bay / speed, F, model.static_load, model.r_static, co.tau / speed,
                        h[co.order], N, M, rail, {"f_max_hz": model.f_max, "ring_m": N * cell.bay}, hb[co.order])
+
+
+def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x with A x = b, A (n, n) C-ordered (overwritten: LAPACK factorises A^T, its Fortran view,
+    and solves the transposed system), b (n,); numpy's LinAlgError if A is singular."""
+    lu, piv, info = dgetrf(A.T, overwrite_a=1)
+    if info == 0:
+        x, info = dgetrs(lu, piv, b, trans=1)
+    if info != 0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    return x
 
 
 class _Collocation(NamedTuple):
@@ -497,11 +555,11 @@ def moving_force_steady(cell: BlochCell, speed: float, force: float = 1.0, n_bay
     n = N * M
     pos %= n
     R = np.empty((M, M))
-    hill_rail_matrix(tk.expanded(), cell.n_elements, pos, dof, wgt, R)
+    hill_rail_matrix(tk.G, tk.col, pos, dof, wgt, R)
     F = np.full(M, float(force))
     S = _lattice_source(pos, dof, wgt, F, cell.n_rail, n)
     # node 0 of cell c at instant k lies at xi = (c - k / M) l_s = eta l_s / M ahead of the force
-    rail, sleeper = lattice_histories(S, tk.rail, tk.sleeper)
+    rail, sleeper = lattice_histories(S, tk.rail, 1.0, tk.t_s)
     eta = np.arange(n)
     eta = np.where(eta > n // 2, eta - n, eta)
     order = np.argsort(eta)
