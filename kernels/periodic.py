@@ -268,21 +268,21 @@ def modal_gaps(lam, omega, n_classes, gaps, near):
 
 
 @jit
-def modal_support(X, n_classes, support, k_ref, rows, cols, out):
-    """out[b, t] = conj(D_b^-1)[rows[t], cols[t]] from the rail's part A_b^-1 = sum_k P_k / (lam_k
-    - omega_b^2) and the support's rank-one remainder by Sherman-Morrison: D^-1 = A^-1 - c g g^H,
-    g = A^-1 e0, c = delta / (1 + delta g_0), delta = support_b - k_ref (A Hermitian, g_0 real).
-    X (N, n_p, 2 (n_out + m)): for the lattice point b = r + n_classes p, X[r, p, t] + i X[r, p,
-    n_out + m + t] = A_b^-1[rows[t], cols[t]] (t < n_out) and g_i at t = n_out + i (i < m): the
-    modal sum of :func:`modal_gaps`' weights (one product per phase class).  support (n,)
-    complex [N/m], k_ref [N/m], rows, cols (n_out,) int64, out (n, n_out) complex [m/N]."""
-    n_out = rows.shape[0]
+def modal_support(X, n_classes, support, k_ref, pairs, out):
+    """out[b, t] = conj(D_b^-1)[i, j] with pairs[t] = i m + j, from the rail's part A_b^-1 = sum_k
+    P_k / (lam_k - omega_b^2) and the support's rank-one remainder by Sherman-Morrison: D^-1 =
+    A^-1 - c g g^H, g = A^-1 e0, c = delta / (1 + delta g_0), delta = support_b - k_ref (A
+    Hermitian, g_0 real).  X (N, n_p, 2 (n_out + m)): for the lattice point b = r + n_classes p,
+    X[r, p, t] + i X[r, p, n_out + m + t] = A_b^-1[i, j] (t < n_out) and g_i at t = n_out + i (i
+    < m): the modal sum of :func:`modal_gaps`' weights (one product per phase class).  support
+    (n,) complex [N/m], k_ref [N/m], pairs (n_out,) int64, out (n, n_out) complex [m/N]."""
+    n_out = pairs.shape[0]
     m = X.shape[2] // 2 - n_out
     im = n_out + m
     gr = np.empty(m)
     gi = np.empty(m)
-    ur = np.empty(m)
-    ui = np.empty(m)
+    vr = np.empty(m * m)
+    vi = np.empty(m * m)
     for b in range(support.shape[0]):
         x = X[b % n_classes, b // n_classes]
         for i in range(m):
@@ -297,13 +297,37 @@ def modal_support(X, n_classes, support, k_ref, rows, cols, out):
         den = er * er + ei * ei
         cr = (dr * er + di * ei) / den
         ci = (di * er - dr * ei) / den
+        # v_ij = c g_i conj(g_j): every pair once, then each output's
         for i in range(m):
-            ur[i] = cr * gr[i] - ci * gi[i]
-            ui[i] = cr * gi[i] + ci * gr[i]
+            ur = cr * gr[i] - ci * gi[i]
+            ui = cr * gi[i] + ci * gr[i]
+            for j in range(m):
+                vr[i * m + j] = ur * gr[j] + ui * gi[j]
+                vi[i * m + j] = ui * gr[j] - ur * gi[j]
+        o = out[b]
         for t in range(n_out):
-            i = rows[t]
-            j = cols[t]
-            # A[i, j] - u_i conj(g_j), conjugated
-            hr = gr[j]
-            hi = -gi[j]
-            out[b, t] = complex(x[t] - (ur[i] * hr - ui[i] * hi), -(x[im + t] - (ur[i] * hi + ui[i] * hr)))
+            f = pairs[t]
+            o[t] = complex(x[t] - vr[f], -(x[im + t] - vi[f]))
+
+
+@jit
+def support_chain(theta, omega, ground, pad, ballast, subgrade, shear, sleeper_mass, ballast_mass, k_s, t_s, t_b):
+    """The support below the rail's node 0 condensed to one stiffness, for Bloch waves (theta_b,
+    omega_b) (railviz.model.bloch.BlochCell.support): pad k_p + i omega c_p, sleeper M_s, ballast
+    k_b + i omega c_b, block M_b, below it ground_b (if ``ground`` has n entries, else the
+    subgrade k_f + i omega c_f) in parallel with the shear coupling 2 (1 - cos theta) (k_w + i
+    omega c_w).  pad, ballast, subgrade, shear: (k [N/m], c [N s/m]); masses [kg]; theta, omega
+    (n,) [rad, rad/s], ground (n,) or (0,) complex [N/m].  Writes k_s [N/m], t_s = sleeper / w0 and
+    t_b = block / sleeper (n,) complex."""
+    own = ground.shape[0] == 0
+    for b in range(omega.shape[0]):
+        w = omega[b]
+        kp = complex(pad[0], w * pad[1])
+        kb = complex(ballast[0], w * ballast[1])
+        below = complex(subgrade[0], w * subgrade[1]) if own else ground[b]
+        below += 2.0 * (1.0 - np.cos(theta[b])) * complex(shear[0], w * shear[1])
+        d_b = kb + below - w * w * ballast_mass
+        d_s = kp + kb - kb * kb / d_b - w * w * sleeper_mass
+        k_s[b] = kp - kp * kp / d_s
+        t_s[b] = kp / d_s
+        t_b[b] = kb / d_b

@@ -30,6 +30,7 @@ import numpy as np
 import scipy.linalg
 
 from railviz.model.timoshenko import element_mass, element_stiffness, rail_properties, shear_parameter
+from railviz_kernels.periodic import support_chain
 
 
 @dataclass(frozen=True)
@@ -80,18 +81,15 @@ class BlochCell:
     def support(self, theta, omega, ground: Callable | None = None):
         """(k_s, t_s, t_b): the support's dynamic stiffness at node 0 [N/m], the sleeper's and the
         block's transfer factors [-] (sleeper = t_s w0, block = t_b sleeper), for arrays theta,
-        omega.  ``ground(theta, omega)`` [N/m] replaces the subgrade (the shear coupling stays)."""
-        theta, omega = np.asarray(theta, float), np.asarray(omega, float)
-        kp = self.pad[0] + 1j * omega * self.pad[1]
-        kb = self.ballast[0] + 1j * omega * self.ballast[1]
-        below = self.subgrade_stiffness(theta, omega)
-        if ground is not None:
-            kw, cw = self.shear
-            below = ground(theta, omega) + 2.0 * (1.0 - np.cos(theta)) * (kw + 1j * omega * cw)
-        w2 = omega * omega
-        d_b = kb + below - w2 * self.ballast_mass
-        d_s = kp + kb - kb * kb / d_b - w2 * self.sleeper_mass
-        return kp - kp * kp / d_s, kp / d_s, kb / d_b
+        omega (1-D).  ``ground(theta, omega)`` [N/m] replaces the subgrade (the shear coupling
+        stays).  (:func:`railviz_kernels.periodic.support_chain`)"""
+        theta, omega = np.asarray(theta, float).ravel(), np.asarray(omega, float).ravel()
+        g = np.zeros(0, complex) if ground is None else np.asarray(ground(theta, omega), complex).ravel()
+        out = np.empty((3, omega.size), complex)
+        support_chain(theta, omega, g, np.asarray(self.pad, float), np.asarray(self.ballast, float),
+                      np.asarray(self.subgrade, float), np.asarray(self.shear, float), float(self.sleeper_mass),
+                      float(self.ballast_mass), out[0], out[1], out[2])
+        return out[0], out[1], out[2]
 
     @property
     def reference_support(self) -> float:

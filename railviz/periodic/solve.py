@@ -38,8 +38,8 @@ import threading
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+import ducc0.fft
 import numpy as np
-import scipy.fft
 from scipy.linalg.lapack import dgetrf, dgetrs
 
 from railviz.config.scenario import Scenario, load_scenario
@@ -267,12 +267,7 @@ class SteadyState:
 def _upsample(x: np.ndarray, factor: int) -> np.ndarray:
     """Trigonometric interpolation of periodic rows sampled at odd M points."""
     M = x.shape[-1]
-    X = np.fft.fft(x, axis=-1)
-    P = (M - 1) // 2
-    Y = np.zeros(x.shape[:-1] + (M * factor,), complex)
-    Y[..., :P + 1] = X[..., :P + 1]
-    Y[..., -P:] = X[..., -P:]
-    return np.real(np.fft.ifft(Y, axis=-1)) * factor
+    return np.fft.irfft(np.fft.rfft(x, axis=-1), M * factor, axis=-1) * factor      # M odd: no Nyquist term
 
 
 class TrackKernel(NamedTuple):
@@ -322,7 +317,7 @@ def track_kernel(cell: BlochCell, speed: float, N: int, M: int, ground=None, wor
     # g[eta] = (1/n) sum_q Z_q exp(-2 pi i q eta / n) over all q: the inverse real FFT of conj(Z)
     n_e = cell.n_elements
     G = work("G", (n, 4 * n_e * n_e))
-    np.fft.irfft(Zc, n, axis=0, out=G[:, :rows.size])
+    ducc0.fft.c2r(Zc, axes=(0,), lastsize=n, forward=False, inorm=2, out=G[:, :rows.size])
     col = np.empty((n_e, n_e), np.int64)
     expand_mirror_pairs(G, pair, M, rows.size, col)
     return TrackKernel(G, col, np.conj(Zc[:, row0]).T, t_s, t_b)
@@ -359,7 +354,7 @@ def bloch_inverse_conj(cell: BlochCell, N: int, theta: np.ndarray, omega: np.nda
     modal_gaps(lam, omega, N, gaps, near)
     X = np.matmul(gaps, P, out=work("X", gaps.shape[:2] + P.shape[2:]))
     Zc = work("Zc", (omega.size, rows.size), complex)
-    modal_support(X, N, k_s, cell.reference_support, rows, cols, Zc)
+    modal_support(X, N, k_s, cell.reference_support, rows * cell.n_rail + cols, Zc)
     if near.any():
         idx = np.flatnonzero(near)
         Z = np.empty((cell.n_rail, cell.n_rail, idx.size), complex)
@@ -374,9 +369,10 @@ def lattice_histories(source: np.ndarray, Y: np.ndarray, *factors: np.ndarray) -
     lattice (g_r(eta) = (1/n) sum_q f_q Y_rq exp(-2 pi i q eta / n)); ``source`` (n_r, n) real,
     Y (n_r, n // 2 + 1) complex.  Returns [(n,) real] in the order of ``factors``."""
     n = source.shape[-1]
-    S = scipy.fft.rfft(source, axis=-1)                 # conj: sum_eta' source exp(+2 pi i q eta' / n)
+    S = ducc0.fft.r2c(source, axes=(1,))                 # conj: sum_eta' source exp(+2 pi i q eta' / n)
     U = np.einsum("rq,rq->q", np.conj(Y), S)
-    return list(scipy.fft.irfft(np.conj(np.stack(np.broadcast_arrays(*factors, U)[:-1])) * U, n, axis=-1))
+    H = np.conj(np.stack(np.broadcast_arrays(*factors, U)[:-1])) * U
+    return list(ducc0.fft.c2r(H, axes=(1,), lastsize=n, forward=False, inorm=2))
 
 
 def _lattice_source(pos, dof, wgt, F, n_rail: int, n: int) -> np.ndarray:
