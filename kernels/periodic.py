@@ -331,3 +331,53 @@ def support_chain(theta, omega, ground, pad, ballast, subgrade, shear, sleeper_m
         k_s[b] = kp - kp * kp / d_s
         t_s[b] = kp / d_s
         t_b[b] = kb / d_b
+
+
+@jit
+def collocation_system(A, R_rail, Hc, diagonal, M):
+    """Complete the collocation system A (n_pts + n_w, n_pts + n_w) whose block A[:n_pts, :n_pts]
+    holds the rail's Hill matrix (:func:`hill_rail_matrix`; copied to R_rail (n_pts, n_pts) first):
+    plus the vehicle's circulant (:func:`add_block_circulant`, Hc (M, n_w, n_w) [m/N]) and
+    ``diagonal`` (n_pts,) [m/N]; column n_pts + a = -1 at wheel a's M points (its mean height,
+    free), row n_pts + a = 1 / M there (its mean force = the static load), the corner 0."""
+    nw = Hc.shape[1]
+    n_pts = nw * M
+    for i in range(n_pts):
+        for j in range(n_pts):
+            R_rail[i, j] = A[i, j]
+    add_block_circulant(A[:n_pts, :n_pts], Hc)
+    for i in range(n_pts):
+        A[i, i] += diagonal[i]
+        for b in range(nw):
+            own = i // M == b
+            A[i, n_pts + b] = -1.0 if own else 0.0
+            A[n_pts + b, i] = 1.0 / M if own else 0.0
+    for a in range(nw):
+        for b in range(nw):
+            A[n_pts + a, n_pts + b] = 0.0
+
+
+@jit
+def lattice_source(pos, dof, weight, F, out):
+    """out (n_r, n) = the contact forces F (n_pts,) [N] spread on the lattice: out[dof[i, d], pos[i,
+    d]] += weight[i, d] F[i] (as :func:`hill_rail_matrix` lays the points out)."""
+    for r in range(out.shape[0]):
+        for k in range(out.shape[1]):
+            out[r, k] = 0.0
+    for i in range(pos.shape[0]):
+        for d in range(4):
+            out[dof[i, d], pos[i, d]] += weight[i, d] * F[i]
+
+
+@jit
+def history_spectra(S, Yc, cols, factors, out):
+    """out[f, q] = conj(factors[f, q]) sum_r Yc[q, cols[r]] S[r, q]: the half spectra of the
+    lattice's histories (railviz.periodic.solve.lattice_histories) from the source's S (n_r, nh)
+    and the conjugated row conj(Y_rq) = Yc[q, cols[r]] (Yc (nh, n_c) complex, cols (n_r,) int64),
+    factors (n_f, nh) complex, out (n_f, nh) complex."""
+    for q in range(S.shape[1]):
+        u = 0j
+        for r in range(S.shape[0]):
+            u += Yc[q, cols[r]] * S[r, q]
+        for f in range(factors.shape[0]):
+            out[f, q] = np.conj(factors[f, q]) * u

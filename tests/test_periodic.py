@@ -295,3 +295,48 @@ def test_the_transposed_lapack_solve_equals_numpys():
     np.testing.assert_allclose(_solve(A.copy(), b), ref, rtol=1e-12, atol=1e-14)
     with pytest.raises(np.linalg.LinAlgError):
         _solve(np.zeros((3, 3)), np.ones(3))
+
+
+def test_lattice_histories_and_the_collocation_system_equal_direct_sums():
+    """solve.lattice_histories (kernels lattice_source, history_spectra and the FFTs) against the
+    circular convolution summed directly, and kernels.periodic.collocation_system against the
+    system assembled entry by entry (circulant, diagonal, mean heights and forces)."""
+    from railviz.periodic.solve import _lattice_source, lattice_histories
+    from railviz_kernels.periodic import collocation_system
+
+    rng = np.random.default_rng(5)
+    n_r, n, n_pts = 4, 35, 6
+    pos, dof = rng.integers(0, n, (n_pts, 4)), rng.integers(0, n_r, (n_pts, 4))
+    wgt, F = rng.standard_normal((n_pts, 4)), rng.standard_normal(n_pts)
+    src = _lattice_source(pos, dof, wgt, F, n_r, n)
+    ref_src = np.zeros((n_r, n))
+    np.add.at(ref_src, (dof, pos), wgt * F[:, None])
+    np.testing.assert_allclose(src, ref_src, rtol=1e-14, atol=1e-14)
+    Y = rng.standard_normal((n_r, n // 2 + 1)) + 1j * rng.standard_normal((n_r, n // 2 + 1))
+    Y[:, 0] = Y[:, 0].real                                   # a real kernel's spectrum
+    f = rng.standard_normal(n // 2 + 1) + 1j * rng.standard_normal(n // 2 + 1)
+    f[0] = f[0].real
+    h1, h2 = lattice_histories(src, np.conj(Y).T.copy(), np.arange(n_r), 1.0, f)
+    for h, Yf in ((h1, Y), (h2, f * Y)):
+        g = np.fft.irfft(Yf, n, axis=-1)                     # g_r(eta) = (1/n) sum_q Y_rq exp(-2 pi i q eta / n)
+        g = g[:, (-np.arange(n)) % n]                        # ... with the sign convention of the docstring
+        ref = np.array([sum(g[r, (e - e2) % n] * src[r, e2] for r in range(n_r) for e2 in range(n))
+                        for e in range(n)])
+        np.testing.assert_allclose(h, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    nw, M = 2, 5
+    m = nw * M
+    A0 = rng.standard_normal((m + nw, m + nw))
+    Hc, diag = rng.standard_normal((M, nw, nw)), rng.standard_normal(m)
+    A, R_rail = A0.copy(), np.empty((m, m))
+    collocation_system(A, R_rail, Hc, diag, M)
+    ref = np.zeros_like(A0)
+    for a in range(nw):
+        for k in range(M):
+            for b in range(nw):
+                for l in range(M):
+                    ref[a * M + k, b * M + l] = A0[a * M + k, b * M + l] + Hc[(k - l) % M, a, b]
+                ref[a * M + k, m + b] = -1.0 * (a == b)
+                ref[m + b, a * M + k] = (a == b) / M
+    ref[:m, :m] += np.diag(diag)
+    np.testing.assert_allclose(A, ref, rtol=1e-14, atol=1e-14)
+    np.testing.assert_array_equal(R_rail, A0[:m, :m])

@@ -48,11 +48,13 @@ from railviz.model.bloch import BlochCell, bloch_cell
 from railviz.model.coupled import hertz_stiffness
 from railviz.model.vehicle import VehicleModel, assemble_train
 from railviz_kernels.periodic import (
-    add_block_circulant,
     bloch_inverse,
+    collocation_system,
     contact_samples,
     expand_mirror_pairs,
     hill_rail_matrix,
+    history_spectra,
+    lattice_source,
     modal_gaps,
     modal_support,
     wheel_receptance,
@@ -275,9 +277,15 @@ class TrackKernel(NamedTuple):
 
     G: np.ndarray        # (N M, 4 n_e^2) real [m/N]: the moving-frame kernel, node pair (A, B)'s block at col[A, B]
     col: np.ndarray      # (n_e, n_e) int64: g(2A + a, 2B + b, eta) at G[eta, col[A, B] + 2 a + b]
-    rail: np.ndarray     # (n_r, N M // 2 + 1) complex [m/N]: row 0 (the rail over the sleeper) of D^-1
+    Zc: np.ndarray       # (N M // 2 + 1, 4 n_blk) complex [m/N]: conj(D^-1) at the kept entries (bloch_inverse_conj)
+    row0: np.ndarray     # (n_r,) int64: where row 0 (the rail over the sleeper) is among them, column by column
     t_s: np.ndarray      # (N M // 2 + 1,) complex [-]: the sleeper's transfer factor (sleeper = t_s w0)
     t_b: np.ndarray      # (N M // 2 + 1,) complex [-]: the block's (block = t_b sleeper; the ground under it on a soil)
+
+    @property
+    def rail(self) -> np.ndarray:
+        """(n_r, N M // 2 + 1) complex [m/N]: row 0 (the rail over the sleeper) of D^-1."""
+        return np.conj(self.Zc[:, self.row0]).T
 
     @property
     def sleeper(self) -> np.ndarray:
@@ -320,7 +328,7 @@ def track_kernel(cell: BlochCell, speed: float, N: int, M: int, ground=None, wor
     ducc0.fft.c2r(Zc, axes=(0,), lastsize=n, forward=False, inorm=2, out=G[:, :rows.size])
     col = np.empty((n_e, n_e), np.int64)
     expand_mirror_pairs(G, pair, M, rows.size, col)
-    return TrackKernel(G, col, np.conj(Zc[:, row0]).T, t_s, t_b)
+    return TrackKernel(G, col, Zc, row0, t_s, t_b)
 
 
 @functools.lru_cache(maxsize=64)
@@ -363,22 +371,27 @@ def bloch_inverse_conj(cell: BlochCell, N: int, theta: np.ndarray, omega: np.nda
     return Zc
 
 
-def lattice_histories(source: np.ndarray, Y: np.ndarray, *factors: np.ndarray) -> list[np.ndarray]:
+def lattice_histories(source: np.ndarray, Yc: np.ndarray, cols: np.ndarray, *factors, work=_fresh) -> list[np.ndarray]:
     """h[eta] = sum_eta' sum_r g_r(eta - eta') source[r, eta'] for each kernel g of half spectrum
     f_q Y_rq, f one of ``factors`` ((n // 2 + 1,) or a scalar): the circular convolution over the
     lattice (g_r(eta) = (1/n) sum_q f_q Y_rq exp(-2 pi i q eta / n)); ``source`` (n_r, n) real,
-    Y (n_r, n // 2 + 1) complex.  Returns [(n,) real] in the order of ``factors``."""
+    conj(Y_rq) = Yc[q, cols[r]] (TrackKernel.Zc and .row0 for the rail's row 0); ``work`` as for
+    :func:`track_kernel`.  Returns [(n,) real] in the order of ``factors``."""
     n = source.shape[-1]
     S = ducc0.fft.r2c(source, axes=(1,))                 # conj: sum_eta' source exp(+2 pi i q eta' / n)
-    U = np.einsum("rq,rq->q", np.conj(Y), S)
-    H = np.conj(np.stack(np.broadcast_arrays(*factors, U)[:-1])) * U
+    f = np.empty((len(factors), S.shape[1]), complex)
+    for k, x in enumerate(factors):
+        f[k] = x
+    H = work("H", f.shape, complex)
+    history_spectra(S, Yc, cols, f, H)
     return list(ducc0.fft.c2r(H, axes=(1,), lastsize=n, forward=False, inorm=2))
 
 
-def _lattice_source(pos, dof, wgt, F, n_rail: int, n: int) -> np.ndarray:
+def _lattice_source(pos, dof, wgt, F, n_rail: int, n: int, work=_fresh) -> np.ndarray:
     """(n_rail, n): the contact forces F (n_pts,) [N] spread on the lattice by their shape weights."""
-    flat = (dof * n + pos).ravel()
-    return np.bincount(flat, (wgt * F[:, None]).ravel(), minlength=n_rail * n).reshape(n_rail, n)
+    out = work("source", (n_rail, n))
+    lattice_source(pos, dof, wgt, F, out)
+    return out
 
 
 def _smooth_odd(n: int) -> int:
@@ -443,16 +456,13 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
     co = _collocation(model, N, M)
     n_pts = nw * M
     A = work("A", (n_pts + nw, n_pts + nw))
-    A[n_pts:, n_pts:] = 0.0
-    R = A[:n_pts, :n_pts]
-    hill_rail_matrix(tk.G, tk.col, co.pos, co.dof, co.wgt, R)
-    R_rail = R.copy()
+    hill_rail_matrix(tk.G, tk.col, co.pos, co.dof, co.wgt, A[:n_pts, :n_pts])
+    R_rail = work("R_rail", (n_pts, n_pts))
     omega0 = 2.0 * np.pi * speed / cell.bay
     Hc = vehicle_circulant(model.vehicle, omega0, M)          # (M, nw, nw)
-    add_block_circulant(R, Hc)                                # [(a, k), (b, l)] += Hc[k - l, a, b]
-    R.flat[::n_pts + 1] += co.diagonal
-    A[:n_pts, n_pts:] = co.mean_height                        # the wheels' mean heights (free)
-    A[n_pts:, :n_pts] = co.mean_height.T / -M                 # mean force = static load
+    # + Hc[k - l, a, b] at [(a, k), (b, l)], the diagonal; the wheels' mean heights (free) and
+    # mean forces (= the static loads) in the last columns and rows
+    collocation_system(A, R_rail, Hc, co.diagonal, M)
     rhs = np.zeros(n_pts + nw)
     rhs[n_pts:] = model.static_load
     x = _solve(A, rhs)
@@ -460,8 +470,8 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
     rail = (R_rail @ x[:n_pts] + co.cloc * x[:n_pts]).reshape(nw, M)
     # the sleeper of bay 0 over one ring period: a circular convolution of the wheels' loads on the
     # lattice with the sleeper's kernel, done in the frequency domain
-    source = _lattice_source(co.pos, co.dof, co.wgt, F.reshape(-1), cell.n_rail, N * M)
-    h, hb = lattice_histories(source, tk.rail, tk.t_s, tk.t_b * tk.t_s)
+    source = _lattice_source(co.pos, co.dof, co.wgt, F.reshape(-1), cell.n_rail, N * M, work)
+    h, hb = lattice_histories(source, tk.Zc, tk.row0, tk.t_s, tk.t_b * tk.t_s, work=work)
     return SteadyState(float(speed), cell.bay / speed, F, model.static_load, model.r_static, co.tau / speed,
                        h[co.order], N, M, rail, {"f_max_hz": model.f_max, "ring_m": N * cell.bay}, hb[co.order])
 
@@ -485,7 +495,6 @@ class _Collocation(NamedTuple):
     wgt: np.ndarray           # (n_pts, 4) their shape weights
     cloc: np.ndarray          # (n_pts,) the rail's local compliance [m/N]
     diagonal: np.ndarray      # (n_pts,) cloc + 1 / k_H [m/N]
-    mean_height: np.ndarray   # (n_pts, n_w): -1 where the point is the wheel's
     tau: np.ndarray           # (N M,) V t [m] of the sleeper's history, sorted
     order: np.ndarray         # (N M,) the lattice offsets eta in that order
 
@@ -504,8 +513,6 @@ def _collocation(model: PeriodicModel, N: int, M: int) -> _Collocation:
     contact_samples(model.wheel_q0, M, cell.n_elements, cell.element_length, cell.phi, cell.EI, cell.kGA,
                     pos, dof, wgt, cloc)
     pos %= n
-    mean_height = np.zeros((n_pts, nw))
-    mean_height[np.arange(n_pts), np.repeat(np.arange(nw), M)] = -1.0
     # h[eta] is the sleeper of cell c at instant k with eta = c M - k: sleeper 0 at t = -eta T / M.
     # Wheel 1 (q0 = 0) is over sleeper 0 at t = 0, the wheels ahead passed it before: the passage
     # is centred in a window of one ring period (V t in metres: the same at every speed)
@@ -514,7 +521,7 @@ def _collocation(model: PeriodicModel, N: int, M: int) -> _Collocation:
     tau = (tau - centre + 0.5 * ring) % ring - 0.5 * ring + centre
     order = np.roll(np.arange(n), -int(np.argmin(tau)))      # tau wraps once: a rotation sorts it
     back = (-np.arange(n)) % n
-    got = _Collocation(pos, dof, wgt, cloc, cloc + np.repeat(1.0 / model.hertz, M), mean_height, tau[order],
+    got = _Collocation(pos, dof, wgt, cloc, cloc + np.repeat(1.0 / model.hertz, M), tau[order],
                        back[order])
     model.grids[(N, M)] = got
     return got
@@ -555,7 +562,7 @@ def moving_force_steady(cell: BlochCell, speed: float, force: float = 1.0, n_bay
     F = np.full(M, float(force))
     S = _lattice_source(pos, dof, wgt, F, cell.n_rail, n)
     # node 0 of cell c at instant k lies at xi = (c - k / M) l_s = eta l_s / M ahead of the force
-    rail, sleeper = lattice_histories(S, tk.rail, 1.0, tk.t_s)
+    rail, sleeper = lattice_histories(S, tk.Zc, tk.row0, 1.0, tk.t_s)
     eta = np.arange(n)
     eta = np.where(eta > n // 2, eta - n, eta)
     order = np.argsort(eta)
