@@ -112,6 +112,7 @@ class _Workspace(threading.local):
 
 
 def _fresh(name: str, shape: tuple, dtype=float) -> np.ndarray:
+    """A new uninitialised array (the ``work`` of callers outside :func:`steady_state_unlimited`)."""
     return np.empty(shape, dtype)
 
 
@@ -329,14 +330,6 @@ def track_kernel(cell: BlochCell, speed: float, N: int, M: int, ground=None, wor
     col = np.empty((n_e, n_e), np.int64)
     expand_mirror_pairs(G, pair, M, rows.size, col)
     return TrackKernel(G, col, Zc, row0, t_s, t_b)
-
-
-@functools.lru_cache(maxsize=64)
-def _phase_class(N: int, n: int) -> np.ndarray:
-    """q mod N for q = 0 .. n - 1 (read-only)."""
-    c = np.arange(n) % N
-    c.flags.writeable = False
-    return c
 
 
 @functools.lru_cache(maxsize=64)
