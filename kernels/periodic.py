@@ -242,20 +242,20 @@ def add_block_circulant(out, C):
 
 @jit
 def modal_gaps(lam, omega, n_classes, gaps, near):
-    """gaps[r, p, k] = 1 / (lam[r, k] - omega_b^2) for the lattice point b = r + n_classes p (0
+    """gaps[r, k, p] = 1 / (lam[r, k] - omega_b^2) for the lattice point b = r + n_classes p (0
     beyond the last point, b >= n): the modal sum's weights, the points grouped by Floquet phase
     class r (the rail's modes of :meth:`railviz.model.bloch.BlochCell.rail_modes`).  lam (N, n_k)
-    [rad^2/s^2], omega (n,) [rad/s], gaps (N, n_p, n_k) with N n_p >= n [s^2/rad^2]; near[b] =
+    [rad^2/s^2], omega (n,) [rad/s], gaps (N, n_k, n_p) with N n_p >= n [s^2/rad^2]; near[b] =
     True where omega_b^2 lies within 1e-7 (relative) of a mode's lambda_k: there the sum loses
     digits and the caller inverts D_b directly."""
     nk = lam.shape[1]
     n = omega.shape[0]
     for r in range(gaps.shape[0]):
-        for p in range(gaps.shape[1]):
+        for p in range(gaps.shape[2]):
             b = r + n_classes * p
             if b >= n:
                 for k in range(nk):
-                    gaps[r, p, k] = 0.0
+                    gaps[r, k, p] = 0.0
                 continue
             w2 = omega[b] * omega[b]
             close = False
@@ -263,51 +263,61 @@ def modal_gaps(lam, omega, n_classes, gaps, near):
                 gap = lam[r, k] - w2
                 if abs(gap) <= 1e-7 * lam[r, k]:
                     close = True
-                gaps[r, p, k] = 1.0 / gap
+                gaps[r, k, p] = 1.0 / gap
             near[b] = close
 
 
 @jit
-def modal_support(X, n_classes, support, k_ref, pairs, out):
-    """out[b, t] = conj(D_b^-1)[i, j] with pairs[t] = i m + j, from the rail's part A_b^-1 = sum_k
-    P_k / (lam_k - omega_b^2) and the support's rank-one remainder by Sherman-Morrison: D^-1 =
-    A^-1 - c g g^H, g = A^-1 e0, c = delta / (1 + delta g_0), delta = support_b - k_ref (A
-    Hermitian, g_0 real).  X (N, n_p, 2 (n_out + m)): for the lattice point b = r + n_classes p,
-    X[r, p, t] + i X[r, p, n_out + m + t] = A_b^-1[i, j] (t < n_out) and g_i at t = n_out + i (i
-    < m): the modal sum of :func:`modal_gaps`' weights (one product per phase class).  support
-    (n,) complex [N/m], k_ref [N/m], pairs (n_out,) int64, out (n, n_out) complex [m/N]."""
-    n_out = pairs.shape[0]
-    m = X.shape[2] // 2 - n_out
+def modal_support(X, n_classes, support, k_ref, rows, cols, out):
+    """out[b, t] = conj(D_b^-1)[rows[t], cols[t]] from the rail's part A_b^-1 = sum_k P_k / (lam_k
+    - omega_b^2) and the support's rank-one remainder by Sherman-Morrison: D^-1 = A^-1 - c g g^H,
+    g = A^-1 e0, c = delta / (1 + delta g_0), delta = support_b - k_ref (A Hermitian, g_0 real).
+    X (N, 2 (n_out + m), n_p): for the lattice point b = r + n_classes p, X[r, t, p] + i X[r,
+    n_out + m + t, p] = A_b^-1[rows[t], cols[t]] (t < n_out) and g_i at t = n_out + i (i < m):
+    the modal sum of :func:`modal_gaps`' weights (one product per phase class; the points of a
+    class contiguous, the work vectorised over them).  support (n,) complex [N/m], k_ref [N/m],
+    rows, cols (n_out,) int64, out (n, n_out) complex [m/N]."""
+    n_out = rows.shape[0]
+    m = X.shape[1] // 2 - n_out
     im = n_out + m
-    gr = np.empty(m)
-    gi = np.empty(m)
-    vr = np.empty(m * m)
-    vi = np.empty(m * m)
-    for b in range(support.shape[0]):
-        x = X[b % n_classes, b // n_classes]
-        for i in range(m):
-            gr[i] = x[n_out + i]
-            gi[i] = x[im + n_out + i]
+    n_p = X.shape[2]
+    n = support.shape[0]
+    cr = np.empty(n_p)
+    ci = np.empty(n_p)
+    ur = np.empty((m, n_p))
+    ui = np.empty((m, n_p))
+    for r in range(n_classes):
+        x = X[r]
+        n_r = (n - r + n_classes - 1) // n_classes        # the class's points
+        g0 = x[n_out]
         # c = delta / (1 + delta g0)
-        g0 = gr[0]
-        dr = support[b].real - k_ref
-        di = support[b].imag
-        er = 1.0 + dr * g0
-        ei = di * g0
-        den = er * er + ei * ei
-        cr = (dr * er + di * ei) / den
-        ci = (di * er - dr * ei) / den
-        # v_ij = c g_i conj(g_j): every pair once, then each output's
+        for p in range(n_r):
+            s = support[r + n_classes * p]
+            dr = s.real - k_ref
+            di = s.imag
+            er = 1.0 + dr * g0[p]
+            ei = di * g0[p]
+            den = er * er + ei * ei
+            cr[p] = (dr * er + di * ei) / den
+            ci[p] = (di * er - dr * ei) / den
+        # u_i = c g_i
         for i in range(m):
-            ur = cr * gr[i] - ci * gi[i]
-            ui = cr * gi[i] + ci * gr[i]
-            for j in range(m):
-                vr[i * m + j] = ur * gr[j] + ui * gi[j]
-                vi[i * m + j] = ui * gr[j] - ur * gi[j]
-        o = out[b]
+            gr = x[n_out + i]
+            gi = x[im + n_out + i]
+            for p in range(n_r):
+                ur[i, p] = cr[p] * gr[p] - ci[p] * gi[p]
+                ui[i, p] = cr[p] * gi[p] + ci[p] * gr[p]
+        # A[i, j] - u_i conj(g_j), conjugated
         for t in range(n_out):
-            f = pairs[t]
-            o[t] = complex(x[t] - vr[f], -(x[im + t] - vi[f]))
+            ar = x[t]
+            ai = x[im + t]
+            hr = x[n_out + cols[t]]
+            hi = x[im + n_out + cols[t]]
+            vr = ur[rows[t]]
+            vi = ui[rows[t]]
+            for p in range(n_r):
+                out[r + n_classes * p, t] = complex(ar[p] - (vr[p] * hr[p] + vi[p] * hi[p]),
+                                                    -(ai[p] - (vi[p] * hr[p] - vr[p] * hi[p])))
 
 
 @jit

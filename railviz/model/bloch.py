@@ -117,12 +117,12 @@ class BlochCell:
         return got
 
     def modal_columns(self, n_phases: int, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """P (N, n_r, 2 (n_out + n_r)) real: mode k's share of the entries (rows[t], cols[t]) and
+        """P (N, 2 (n_out + n_r), n_r) real: mode k's share of the entries (rows[t], cols[t]) and
         of column 0 of A^-1 = sum_k phi_k phi_k^H / (lam_k - omega^2) (:meth:`rail_modes`),
-        phi_k[rows[t]] conj(phi_k[cols[t]]) at [r, k, t] and phi_k[i] conj(phi_k[0]) at [r, k,
-        n_out + i], the real parts first, then the imaginary: the modal sum at every lattice point
-        of a phase class one matrix product (:func:`railviz_kernels.periodic.modal_support`).
-        Once per (N, rows, cols)."""
+        phi_k[rows[t]] conj(phi_k[cols[t]]) at [r, t, k] and phi_k[i] conj(phi_k[0]) at [r, n_out
+        + i, k], the real parts first, then the imaginary: the modal sum at every lattice point of
+        a phase class one matrix product (:func:`railviz_kernels.periodic.modal_support`).  Once
+        per (N, rows, cols)."""
         key = ("columns", n_phases, rows.tobytes(), cols.tobytes())
         got = self.cache.get(key)
         if got is None:
@@ -130,8 +130,7 @@ class BlochCell:
             i = np.concatenate([rows, np.arange(self.n_rail)])
             j = np.concatenate([cols, np.zeros(self.n_rail, np.int64)])
             P = phi[:, i, :] * np.conj(phi[:, j, :])              # (N, n_c, n_k)
-            P = np.concatenate([P.real, P.imag], axis=1).transpose(0, 2, 1)
-            got = self.cache[key] = np.ascontiguousarray(P)
+            got = self.cache[key] = np.ascontiguousarray(np.concatenate([P.real, P.imag], axis=1))
             got.flags.writeable = False
         return got
 

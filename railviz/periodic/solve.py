@@ -350,12 +350,12 @@ def bloch_inverse_conj(cell: BlochCell, N: int, theta: np.ndarray, omega: np.nda
     it) by direct inversion; ``work`` as for :func:`track_kernel`."""
     lam = cell.rail_modes(N)[0]
     P = cell.modal_columns(N, rows, cols)
-    gaps = work("gaps", (N, -(-omega.size // N), lam.shape[1]))
+    gaps = work("gaps", (N, lam.shape[1], -(-omega.size // N)))
     near = work("near", (omega.size,), bool)
     modal_gaps(lam, omega, N, gaps, near)
-    X = np.matmul(gaps, P, out=work("X", gaps.shape[:2] + P.shape[2:]))
+    X = np.matmul(P, gaps, out=work("X", (N, P.shape[1], gaps.shape[2])))
     Zc = work("Zc", (omega.size, rows.size), complex)
-    modal_support(X, N, k_s, cell.reference_support, rows * cell.n_rail + cols, Zc)
+    modal_support(X, N, k_s, cell.reference_support, rows, cols, Zc)
     if near.any():
         idx = np.flatnonzero(near)
         Z = np.empty((cell.n_rail, cell.n_rail, idx.size), complex)
