@@ -270,7 +270,10 @@ class SteadyState:
 def _upsample(x: np.ndarray, factor: int) -> np.ndarray:
     """Trigonometric interpolation of periodic rows sampled at odd M points."""
     M = x.shape[-1]
-    return np.fft.irfft(np.fft.rfft(x, axis=-1), M * factor, axis=-1) * factor      # M odd: no Nyquist term
+    X = ducc0.fft.r2c(x, axes=(x.ndim - 1,))
+    Y = np.zeros(x.shape[:-1] + (M * factor // 2 + 1,), complex)
+    Y[..., :X.shape[-1]] = X                                      # M odd: no Nyquist term
+    return ducc0.fft.c2r(Y, axes=(x.ndim - 1,), lastsize=M * factor, forward=False) / M
 
 
 class TrackKernel(NamedTuple):
@@ -405,12 +408,11 @@ def vehicle_circulant(vm: VehicleModel, omega0: float, M: int) -> np.ndarray:
     period, without the mean (p = 0: the wheels' mean forces are fixed by statics instead)."""
     P = (M - 1) // 2
     w = omega0 * np.arange(1, P + 1)
-    H = np.empty((P, vm.wheel_dof.size, vm.wheel_dof.size), complex)
-    wheel_receptance(vm.K, vm.M, vm.C, np.asarray(vm.wheel_dof, np.int64), w, H)
-    h = np.zeros((M,) + H.shape[1:], complex)
-    h[1:P + 1] = H
-    h[M - P:] = np.conj(H[::-1])
-    return np.real(np.fft.ifft(h, axis=0))
+    h = np.empty((P + 1, vm.wheel_dof.size, vm.wheel_dof.size), complex)
+    h[0] = 0.0
+    wheel_receptance(vm.K, vm.M, vm.C, np.asarray(vm.wheel_dof, np.int64), w, h[1:])
+    # the real series of the harmonics p = 1 .. P and their conjugates at -p (M odd: no Nyquist term)
+    return ducc0.fft.c2r(h, axes=(0,), lastsize=M, forward=False, inorm=2)
 
 
 def steady_state(model: PeriodicModel, speed: float, n_bays: int | None = None, n_samples: int | None = None,
