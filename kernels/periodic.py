@@ -119,55 +119,56 @@ def wheel_receptance(K, M, C, wheel_dof, omega, out):
 
 
 @jit
-def expand_mirror_pairs(G, pair, M, out):
-    """out[:, 4 (A n_e + B) + 2 a + b] = g(2A + a, 2B + b, eta) for every node pair (A, B): the
-    moving-frame kernel (railviz.periodic.solve) rebuilt from the blocks kept by the bay's mirror
-    symmetry, G (n, 4 n_blk): node pair (A, B)'s 2 x 2 block of DOFs (w, rotation) at columns 4
-    pair[A, B, 0] + (0, 1, 2, 3) if pair[A, B, 1] == 0, otherwise as the transposed block of its
-    mirror pair, lattice offset shifted by pair[A, B, 2] M and the rotation's sign flipped:
-    g(2A + a, 2B + b, eta) = s_a s_b g(2B' + b, 2A' + a, eta - pair[A, B, 2] M) (pair (n_e, n_e,
-    3) int64).  out (n, 4 n_e^2) [m/N]."""
+def expand_mirror_pairs(G, pair, M, n_kept, col):
+    """The node pairs the bay's mirror symmetry did not keep, appended to the kept ones: G (n, 4
+    n_all) [m/N], node pair (A, B)'s 2 x 2 block of DOFs (w, rotation) at columns 4 pair[A, B, 0]
+    + (0, 1, 2, 3) (< n_kept) if pair[A, B, 1] == 0, otherwise rebuilt here from its mirror pair's
+    transposed, lattice offset shifted by pair[A, B, 2] M and the rotation's sign flipped:
+    g(2A + a, 2B + b, eta) = s_a s_b g(2B' + b, 2A' + a, eta - pair[A, B, 2] M), into the next
+    free 4 columns from n_kept on (pair (n_e, n_e, 3) int64).  col (n_e, n_e) int64: the first
+    column of each node pair's block, entry (a, b) at col + 2 a + b (the layout
+    :func:`hill_rail_matrix` reads)."""
     n = G.shape[0]
     n_e = pair.shape[0]
+    c = n_kept
     for A in range(n_e):
         for B in range(n_e):
-            c = 4 * (A * n_e + B)
             t = 4 * pair[A, B, 0]
             if pair[A, B, 1] == 0:
-                for k in range(n):
-                    for x in range(4):
-                        out[k, c + x] = G[k, t + x]
-            else:
-                shift = (pair[A, B, 2] * M) % n
-                for k in range(n):
-                    kk = k - shift
-                    if kk < 0:
-                        kk += n
-                    out[k, c] = G[kk, t]
-                    out[k, c + 1] = -G[kk, t + 2]
-                    out[k, c + 2] = -G[kk, t + 1]
-                    out[k, c + 3] = G[kk, t + 3]
+                col[A, B] = t
+                continue
+            col[A, B] = c
+            shift = (pair[A, B, 2] * M) % n
+            for k in range(n):
+                kk = k - shift
+                if kk < 0:
+                    kk += n
+                G[k, c] = G[kk, t]
+                G[k, c + 1] = -G[kk, t + 2]
+                G[k, c + 2] = -G[kk, t + 1]
+                G[k, c + 3] = G[kk, t + 3]
+            c += 4
 
 
 @jit
-def hill_rail_matrix(G, n_e, pos, dof, weight, out):
+def hill_rail_matrix(G, col, pos, dof, weight, out):
     """out[i, j] = sum_(d, e) weight[i, d] weight[j, e] g(dof[i, d], dof[j, e], (pos[i, d] - pos[j, e]) mod n).
 
     g(a, b, eta): the track's moving-frame kernel on the lattice (railviz.periodic.solve), every
-    node pair, as :func:`expand_mirror_pairs` lays it out: G (n, 4 n_e^2), g(2A + a, 2B + b, eta)
-    at [eta, 4 (A n_e + B) + 2 a + b].  For each collocation point i (a wheel at a time sample)
-    the 4 rail DOFs its contact point loads, as :func:`contact_samples` lays them out: a node's w
-    and rotation at d = 0, 1 and the next node's at d = 2, 3 (pos[i, 1] = pos[i, 0], dof[i, 1] =
-    dof[i, 0] + 1, the same for 2, 3), each with its lattice coordinate ``pos`` (int64, 0 <= pos <
-    n), bay DOF ``dof`` (int64, even at d = 0, 2) and shape weight ``weight`` (each (n_pts, 4)).
-    out (n_pts, n_pts) [m/N]."""
+    node pair, as :func:`expand_mirror_pairs` lays it out: G (n, n_col), g(2A + a, 2B + b, eta)
+    at [eta, col[A, B] + 2 a + b] (col (n_e, n_e) int64).  For each collocation point i (a wheel
+    at a time sample) the 4 rail DOFs its contact point loads, as :func:`contact_samples` lays
+    them out: a node's w and rotation at d = 0, 1 and the next node's at d = 2, 3 (pos[i, 1] =
+    pos[i, 0], dof[i, 1] = dof[i, 0] + 1, the same for 2, 3), each with its lattice coordinate
+    ``pos`` (int64, 0 <= pos < n), bay DOF ``dof`` (int64, even at d = 0, 2) and shape weight
+    ``weight`` (each (n_pts, 4)).  out (n_pts, n_pts) [m/N]."""
     n = G.shape[0]
     n_pts = pos.shape[0]
     for i in range(n_pts):
         p0 = pos[i, 0]
         p2 = pos[i, 2]
-        c0 = 4 * n_e * (dof[i, 0] // 2)
-        c2 = 4 * n_e * (dof[i, 2] // 2)
+        A0 = dof[i, 0] // 2
+        A2 = dof[i, 2] // 2
         w0 = weight[i, 0]
         w1 = weight[i, 1]
         w2 = weight[i, 2]
@@ -175,19 +176,19 @@ def hill_rail_matrix(G, n_e, pos, dof, weight, out):
         for j in range(n_pts):
             s = 0.0
             for b in range(0, 4, 2):
-                cb = 4 * (dof[j, b] // 2)
+                B = dof[j, b] // 2
                 pb = pos[j, b]
                 v0 = weight[j, b]
                 v1 = weight[j, b + 1]
                 k = p0 - pb
                 if k < 0:
                     k += n
-                c = c0 + cb
+                c = col[A0, B]
                 s += w0 * (v0 * G[k, c] + v1 * G[k, c + 1]) + w1 * (v0 * G[k, c + 2] + v1 * G[k, c + 3])
                 k = p2 - pb
                 if k < 0:
                     k += n
-                c = c2 + cb
+                c = col[A2, B]
                 s += w2 * (v0 * G[k, c] + v1 * G[k, c + 1]) + w3 * (v0 * G[k, c + 2] + v1 * G[k, c + 3])
             out[i, j] = s
 
@@ -239,64 +240,154 @@ def add_block_circulant(out, C):
                     r[l] += row[M - 1 + k - l]
 
 
-@jit(inline=True)
-def _packed(accr, acci, tri, i, j):
-    """A[i, j] of the Hermitian A whose upper triangle is packed at tri[i, j] (tri symmetric)."""
-    e = tri[i, j]
-    return accr[e], (acci[e] if i <= j else -acci[e])
+@jit
+def modal_gaps(lam, omega, n_classes, gaps, near):
+    """gaps[r, k, p] = 1 / (lam[r, k] - omega_b^2) for the lattice point b = r + n_classes p (0
+    beyond the last point, b >= n): the modal sum's weights, the points grouped by Floquet phase
+    class r (the rail's modes of :meth:`railviz.model.bloch.BlochCell.rail_modes`).  lam (N, n_k)
+    [rad^2/s^2], omega (n,) [rad/s], gaps (N, n_k, n_p) with N n_p >= n [s^2/rad^2]; near[b] =
+    True where omega_b^2 lies within 1e-7 (relative) of a mode's lambda_k: there the sum loses
+    digits and the caller inverts D_b directly."""
+    nk = lam.shape[1]
+    n = omega.shape[0]
+    for r in range(gaps.shape[0]):
+        for p in range(gaps.shape[2]):
+            b = r + n_classes * p
+            if b >= n:
+                for k in range(nk):
+                    gaps[r, k, p] = 0.0
+                continue
+            w2 = omega[b] * omega[b]
+            close = False
+            for k in range(nk):
+                gap = lam[r, k] - w2
+                if abs(gap) <= 1e-7 * lam[r, k]:
+                    close = True
+                gaps[r, k, p] = 1.0 / gap
+            near[b] = close
 
 
 @jit
-def bloch_inverse_modal(lam, Pr, Pi, tri, cls, omega, support, k_ref, rows, cols, out, near):
-    """out[b, t] = conj(D_b^-1)[rows[t], cols[t]], D_b as :func:`bloch_inverse`, from the rail's
-    modes at the Floquet phase of class ``cls[b]``: with A = K_r(theta) + k_ref e0 e0^T - omega^2
-    M_r(theta) = Phi (Lambda - omega^2) Phi^H (Hermitian, Phi^H M_r Phi = I), A^-1 = sum_k P_k /
-    (lambda_k - omega^2), P_k = phi_k phi_k^H, and the support's rank-one remainder by
-    Sherman-Morrison: D^-1 = A^-1 - c g g^H, g = A^-1 e0, c = delta / (1 + delta g_0), delta =
-    support_b - k_ref.  lam (n_c, n_k) [rad^2/s^2]; Pr, Pi (n_c, n_k, n_u) the real and imaginary
-    parts of P_k's upper triangle, entry (i, j), i <= j, at tri[i, j] (tri (m, m) int64,
-    symmetric); cls (n,) int64, omega (n,) [rad/s], support (n,) complex [N/m], k_ref [N/m], rows,
-    cols (n_out,) int64, out (n, n_out) complex [m/N].  near[b] = True where omega_b^2 lies within
-    1e-7 (relative) of a mode's lambda_k: there the sum loses digits and the caller inverts D_b
-    directly."""
-    nk = lam.shape[1]
-    nu = Pr.shape[2]
-    accr = np.empty(nu)
-    acci = np.empty(nu)
-    d = np.empty(nk)
+def modal_support(X, n_classes, support, k_ref, rows, cols, out):
+    """out[b, t] = conj(D_b^-1)[rows[t], cols[t]] from the rail's part A_b^-1 = sum_k P_k / (lam_k
+    - omega_b^2) and the support's rank-one remainder by Sherman-Morrison: D^-1 = A^-1 - c g g^H,
+    g = A^-1 e0, c = delta / (1 + delta g_0), delta = support_b - k_ref (A Hermitian, g_0 real).
+    X (N, 2 (n_out + m), n_p): for the lattice point b = r + n_classes p, X[r, t, p] + i X[r,
+    n_out + m + t, p] = A_b^-1[rows[t], cols[t]] (t < n_out) and g_i at t = n_out + i (i < m):
+    the modal sum of :func:`modal_gaps`' weights (one product per phase class; the points of a
+    class contiguous, the work vectorised over them).  support (n,) complex [N/m], k_ref [N/m],
+    rows, cols (n_out,) int64, out (n, n_out) complex [m/N]."""
+    n_out = rows.shape[0]
+    m = X.shape[1] // 2 - n_out
+    im = n_out + m
+    n_p = X.shape[2]
+    n = support.shape[0]
+    cr = np.empty(n_p)
+    ci = np.empty(n_p)
+    ur = np.empty((m, n_p))
+    ui = np.empty((m, n_p))
+    for r in range(n_classes):
+        x = X[r]
+        n_r = (n - r + n_classes - 1) // n_classes        # the class's points
+        g0 = x[n_out]
+        # c = delta / (1 + delta g0)
+        for p in range(n_r):
+            s = support[r + n_classes * p]
+            dr = s.real - k_ref
+            di = s.imag
+            er = 1.0 + dr * g0[p]
+            ei = di * g0[p]
+            den = er * er + ei * ei
+            cr[p] = (dr * er + di * ei) / den
+            ci[p] = (di * er - dr * ei) / den
+        # u_i = c g_i
+        for i in range(m):
+            gr = x[n_out + i]
+            gi = x[im + n_out + i]
+            for p in range(n_r):
+                ur[i, p] = cr[p] * gr[p] - ci[p] * gi[p]
+                ui[i, p] = cr[p] * gi[p] + ci[p] * gr[p]
+        # A[i, j] - u_i conj(g_j), conjugated
+        for t in range(n_out):
+            ar = x[t]
+            ai = x[im + t]
+            hr = x[n_out + cols[t]]
+            hi = x[im + n_out + cols[t]]
+            vr = ur[rows[t]]
+            vi = ui[rows[t]]
+            for p in range(n_r):
+                out[r + n_classes * p, t] = complex(ar[p] - (vr[p] * hr[p] + vi[p] * hi[p]),
+                                                    -(ai[p] - (vi[p] * hr[p] - vr[p] * hi[p])))
+
+
+@jit
+def support_chain(theta, omega, ground, pad, ballast, subgrade, shear, sleeper_mass, ballast_mass, k_s, t_s, t_b):
+    """The support below the rail's node 0 condensed to one stiffness, for Bloch waves (theta_b,
+    omega_b) (railviz.model.bloch.BlochCell.support): pad k_p + i omega c_p, sleeper M_s, ballast
+    k_b + i omega c_b, block M_b, below it ground_b (if ``ground`` has n entries, else the
+    subgrade k_f + i omega c_f) in parallel with the shear coupling 2 (1 - cos theta) (k_w + i
+    omega c_w).  pad, ballast, subgrade, shear: (k [N/m], c [N s/m]); masses [kg]; theta, omega
+    (n,) [rad, rad/s], ground (n,) or (0,) complex [N/m].  Writes k_s [N/m], t_s = sleeper / w0 and
+    t_b = block / sleeper (n,) complex."""
+    own = ground.shape[0] == 0
     for b in range(omega.shape[0]):
-        r = cls[b]
-        w2 = omega[b] * omega[b]
-        close = False
-        for k in range(nk):
-            gap = lam[r, k] - w2
-            if abs(gap) <= 1e-7 * lam[r, k]:
-                close = True
-            d[k] = 1.0 / gap
-        near[b] = close
-        for e in range(nu):
-            accr[e] = 0.0
-            acci[e] = 0.0
-        for k in range(nk):           # entry by entry: SIMD without reassociation
-            dk = d[k]
-            for e in range(nu):
-                accr[e] += Pr[r, k, e] * dk
-                acci[e] += Pi[r, k, e] * dk
-        # c = delta / (1 + delta g0), g0 = A^-1[0, 0] real
-        g0 = accr[tri[0, 0]]
-        dr = support[b].real - k_ref
-        di = support[b].imag
-        er = 1.0 + dr * g0
-        ei = di * g0
-        den = er * er + ei * ei
-        cr = (dr * er + di * ei) / den
-        ci = (di * er - dr * ei) / den
-        for t in range(rows.shape[0]):
-            i = rows[t]
-            j = cols[t]
-            ar, ai = _packed(accr, acci, tri, i, j)
-            gr, gi = _packed(accr, acci, tri, i, 0)      # g_i = A[i, 0]
-            hr, hi = _packed(accr, acci, tri, 0, j)      # conj(g_j) = A[0, j]
-            ur = cr * gr - ci * gi
-            ui = cr * gi + ci * gr
-            out[b, t] = complex(ar - (ur * hr - ui * hi), -(ai - (ur * hi + ui * hr)))
+        w = omega[b]
+        kp = complex(pad[0], w * pad[1])
+        kb = complex(ballast[0], w * ballast[1])
+        below = complex(subgrade[0], w * subgrade[1]) if own else ground[b]
+        below += 2.0 * (1.0 - np.cos(theta[b])) * complex(shear[0], w * shear[1])
+        d_b = kb + below - w * w * ballast_mass
+        d_s = kp + kb - kb * kb / d_b - w * w * sleeper_mass
+        k_s[b] = kp - kp * kp / d_s
+        t_s[b] = kp / d_s
+        t_b[b] = kb / d_b
+
+
+@jit
+def collocation_system(A, R_rail, Hc, diagonal, M):
+    """Complete the collocation system A (n_pts + n_w, n_pts + n_w) whose block A[:n_pts, :n_pts]
+    holds the rail's Hill matrix (:func:`hill_rail_matrix`; copied to R_rail (n_pts, n_pts) first):
+    plus the vehicle's circulant (:func:`add_block_circulant`, Hc (M, n_w, n_w) [m/N]) and
+    ``diagonal`` (n_pts,) [m/N]; column n_pts + a = -1 at wheel a's M points (its mean height,
+    free), row n_pts + a = 1 / M there (its mean force = the static load), the corner 0."""
+    nw = Hc.shape[1]
+    n_pts = nw * M
+    for i in range(n_pts):
+        for j in range(n_pts):
+            R_rail[i, j] = A[i, j]
+    add_block_circulant(A[:n_pts, :n_pts], Hc)
+    for i in range(n_pts):
+        A[i, i] += diagonal[i]
+        for b in range(nw):
+            own = i // M == b
+            A[i, n_pts + b] = -1.0 if own else 0.0
+            A[n_pts + b, i] = 1.0 / M if own else 0.0
+    for a in range(nw):
+        for b in range(nw):
+            A[n_pts + a, n_pts + b] = 0.0
+
+
+@jit
+def lattice_source(pos, dof, weight, F, out):
+    """out (n_r, n) = the contact forces F (n_pts,) [N] spread on the lattice: out[dof[i, d], pos[i,
+    d]] += weight[i, d] F[i] (as :func:`hill_rail_matrix` lays the points out)."""
+    for r in range(out.shape[0]):
+        for k in range(out.shape[1]):
+            out[r, k] = 0.0
+    for i in range(pos.shape[0]):
+        for d in range(4):
+            out[dof[i, d], pos[i, d]] += weight[i, d] * F[i]
+
+
+@jit
+def history_spectra(S, Yc, cols, factors, out):
+    """out[f, q] = conj(factors[f, q]) sum_r Yc[q, cols[r]] S[r, q]: the half spectra of the
+    lattice's histories (railviz.periodic.solve.lattice_histories) from the source's S (n_r, nh)
+    and the conjugated row conj(Y_rq) = Yc[q, cols[r]] (Yc (nh, n_c) complex, cols (n_r,) int64),
+    factors (n_f, nh) complex, out (n_f, nh) complex."""
+    for q in range(S.shape[1]):
+        u = 0j
+        for r in range(S.shape[0]):
+            u += Yc[q, cols[r]] * S[r, q]
+        for f in range(factors.shape[0]):
+            out[f, q] = np.conj(factors[f, q]) * u

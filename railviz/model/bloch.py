@@ -30,6 +30,7 @@ import numpy as np
 import scipy.linalg
 
 from railviz.model.timoshenko import element_mass, element_stiffness, rail_properties, shear_parameter
+from railviz_kernels.periodic import support_chain
 
 
 @dataclass(frozen=True)
@@ -80,18 +81,15 @@ class BlochCell:
     def support(self, theta, omega, ground: Callable | None = None):
         """(k_s, t_s, t_b): the support's dynamic stiffness at node 0 [N/m], the sleeper's and the
         block's transfer factors [-] (sleeper = t_s w0, block = t_b sleeper), for arrays theta,
-        omega.  ``ground(theta, omega)`` [N/m] replaces the subgrade (the shear coupling stays)."""
-        theta, omega = np.asarray(theta, float), np.asarray(omega, float)
-        kp = self.pad[0] + 1j * omega * self.pad[1]
-        kb = self.ballast[0] + 1j * omega * self.ballast[1]
-        below = self.subgrade_stiffness(theta, omega)
-        if ground is not None:
-            kw, cw = self.shear
-            below = ground(theta, omega) + 2.0 * (1.0 - np.cos(theta)) * (kw + 1j * omega * cw)
-        w2 = omega * omega
-        d_b = kb + below - w2 * self.ballast_mass
-        d_s = kp + kb - kb * kb / d_b - w2 * self.sleeper_mass
-        return kp - kp * kp / d_s, kp / d_s, kb / d_b
+        omega (1-D).  ``ground(theta, omega)`` [N/m] replaces the subgrade (the shear coupling
+        stays).  (:func:`railviz_kernels.periodic.support_chain`)"""
+        theta, omega = np.asarray(theta, float).ravel(), np.asarray(omega, float).ravel()
+        g = np.zeros(0, complex) if ground is None else np.asarray(ground(theta, omega), complex).ravel()
+        out = np.empty((3, omega.size), complex)
+        support_chain(theta, omega, g, np.asarray(self.pad, float), np.asarray(self.ballast, float),
+                      np.asarray(self.subgrade, float), np.asarray(self.shear, float), float(self.sleeper_mass),
+                      float(self.ballast_mass), out[0], out[1], out[2])
+        return out[0], out[1], out[2]
 
     @property
     def reference_support(self) -> float:
@@ -100,12 +98,10 @@ class BlochCell:
 
     def rail_modes(self, n_phases: int):
         """The modes of the rail on the spring k_ref = :attr:`reference_support` at node 0 at the N =
-        ``n_phases`` Floquet phases theta_r = -2 pi r / N: (lam (N, n_r) [rad^2/s^2], Pr, Pi (N, n_r,
-        n_u), tri (n_r, n_r) int64) with (K_r(theta_r) + k_ref e0 e0^T) phi_k = lam_k M_r(theta_r)
-        phi_k, phi_k^H M_r phi_k = 1, and Pr + i Pi = phi_k[i] conj(phi_k[j]) at [r, k, tri[i, j]]
-        for i <= j (the upper triangle of the Hermitian P_k, n_u = n_r (n_r + 1) / 2 entries; tri
-        symmetric): the rail part of D^-1 = sum_k P_k / (lam_k - omega^2) for the support's
-        remainder to correct (:func:`railviz_kernels.periodic.bloch_inverse_modal`).  Once per N."""
+        ``n_phases`` Floquet phases theta_r = -2 pi r / N: (lam (N, n_r) [rad^2/s^2], phi (N, n_r,
+        n_r) complex, mode k in column k) with (K_r(theta_r) + k_ref e0 e0^T) phi_k = lam_k
+        M_r(theta_r) phi_k, phi_k^H M_r phi_k = 1: the rail part of D^-1 = sum_k phi_k phi_k^H /
+        (lam_k - omega^2) for the support's remainder to correct (:meth:`modal_columns`).  Once per N."""
         got = self.cache.get(n_phases)
         if got is None:
             theta = -2.0 * np.pi * np.arange(n_phases) / n_phases
@@ -113,15 +109,29 @@ class BlochCell:
             K[:, 0, 0] += self.reference_support
             e = np.exp(1j * theta)[:, None, None]
             M = self.M0 + e * self.M1 + np.conj(e) * self.M1.T
-            iu, ju = np.triu_indices(self.n_rail)
-            tri = np.zeros((self.n_rail, self.n_rail), np.int64)
-            tri[iu, ju] = tri[ju, iu] = np.arange(iu.size)
             lam = np.empty((n_phases, self.n_rail))
-            P = np.empty((n_phases, self.n_rail, iu.size), complex)
+            phi = np.empty((n_phases, self.n_rail, self.n_rail), complex)
             for r in range(n_phases):
-                lam[r], phi = scipy.linalg.eigh(K[r], M[r])
-                P[r] = (phi[iu, :] * np.conj(phi[ju, :])).T
-            got = self.cache[n_phases] = (lam, np.ascontiguousarray(P.real), np.ascontiguousarray(P.imag), tri)
+                lam[r], phi[r] = scipy.linalg.eigh(K[r], M[r])
+            got = self.cache[n_phases] = (lam, phi)
+        return got
+
+    def modal_columns(self, n_phases: int, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """P (N, 2 (n_out + n_r), n_r) real: mode k's share of the entries (rows[t], cols[t]) and
+        of column 0 of A^-1 = sum_k phi_k phi_k^H / (lam_k - omega^2) (:meth:`rail_modes`),
+        phi_k[rows[t]] conj(phi_k[cols[t]]) at [r, t, k] and phi_k[i] conj(phi_k[0]) at [r, n_out
+        + i, k], the real parts first, then the imaginary: the modal sum at every lattice point of
+        a phase class one matrix product (:func:`railviz_kernels.periodic.modal_support`).  Once
+        per (N, rows, cols)."""
+        key = ("columns", n_phases, rows.tobytes(), cols.tobytes())
+        got = self.cache.get(key)
+        if got is None:
+            phi = self.rail_modes(n_phases)[1]
+            i = np.concatenate([rows, np.arange(self.n_rail)])
+            j = np.concatenate([cols, np.zeros(self.n_rail, np.int64)])
+            P = phi[:, i, :] * np.conj(phi[:, j, :])              # (N, n_c, n_k)
+            got = self.cache[key] = np.ascontiguousarray(np.concatenate([P.real, P.imag], axis=1))
+            got.flags.writeable = False
         return got
 
     def mirror_pairs(self):
