@@ -32,9 +32,8 @@ import types
 import numpy as np
 from numba import config, typeof
 
-from . import batch_lanes
+from . import batch_lanes, batch_newton
 from .batch_lanes import LANE_WIDTHS
-from .contact import solve_contact
 from .jit import jit
 from .newmark import (
     CONTACT_FAILED,
@@ -83,44 +82,113 @@ def record_lane(start, frame_start, rec_dof, field_dof, field_every, q, step, fo
 
 
 @jit(inline=True)
-def add_lane_response(band, band_lo, band_hi, keff_inv, wheel_dof, lane, elem, N, force, x, uv):
+def add_lane_response(band, band_lo, band_hi, keff_inv, wheel_dof, lane, elem, N, force, x, uv, buf):
     """:func:`kernels.newmark.add_contact_response` for the problem in column ``lane`` of the
     track's x (n, W) and row ``lane`` of uv, with the same sums: each x[k] receives the terms of
-    the wheel's four band rows in their order.  The four rows in one pass over the columns they
-    share (each element of the strided column loaded and stored once, not four times); indices
-    unsigned, so that Numba adds no negative-index handling."""
+    the wheels' band rows in their order (wheel by wheel, a wheel's four rows in order).  The
+    terms are added in ``buf`` (n,), a contiguous copy of the lane's column over a window of
+    rows (the loops over a band row then vectorize): a wheel whose rows overlap the window
+    widens it (the rows added copied in), one that does not writes the window back and opens
+    its own.  Indices unsigned, so that Numba adds no negative-index handling."""
+    wlo, whi = 0, 0
     for i in range(elem.shape[1]):
         fi = force[lane, i]
         if fi != 0.0:
             r = 2 * elem[lane, i]
+            first = min(band_lo[r], band_lo[r + 1], band_lo[r + 2], band_lo[r + 3])
+            last = max(band_hi[r], band_hi[r + 1], band_hi[r + 2], band_hi[r + 3])
+            if whi > wlo and (first > whi or last < wlo):
+                window_out(buf, x, lane, wlo, whi)
+                wlo, whi = 0, 0
+            if whi == wlo:
+                window_in(x, buf, lane, first, last)
+                wlo, whi = first, last
+            else:
+                if first < wlo:
+                    window_in(x, buf, lane, first, wlo)
+                    wlo = first
+                if last > whi:
+                    window_in(x, buf, lane, whi, last)
+                    whi = last
             c0, c1, c2, c3 = fi * N[i, 0], fi * N[i, 1], fi * N[i, 2], fi * N[i, 3]
             g0, g1, g2, g3 = band[r], band[r + 1], band[r + 2], band[r + 3]
             o0, o1, o2, o3 = band_lo[r], band_lo[r + 1], band_lo[r + 2], band_lo[r + 3]
-            first, last = min(o0, o1, o2, o3), max(band_hi[r], band_hi[r + 1], band_hi[r + 2], band_hi[r + 3])
             common_lo = max(o0, o1, o2, o3)
             common_hi = max(common_lo, min(band_hi[r], band_hi[r + 1], band_hi[r + 2], band_hi[r + 3]))
             for k in range(first, common_lo):
-                edge_terms(band_lo, band_hi, band, r, fi, N, i, k, x, lane)
+                edge_terms(band_lo, band_hi, band, r, fi, N, i, k, buf)
+            u0, u1, u2, u3 = np.uint64(o0), np.uint64(o1), np.uint64(o2), np.uint64(o3)
             for k in range(np.uint64(common_lo), np.uint64(common_hi)):
-                s = x[k, lane]
-                s += c0 * g0[k - np.uint64(o0)]
-                s += c1 * g1[k - np.uint64(o1)]
-                s += c2 * g2[k - np.uint64(o2)]
-                s += c3 * g3[k - np.uint64(o3)]
-                x[k, lane] = s
+                s = buf[k]
+                s += c0 * g0[k - u0]
+                s += c1 * g1[k - u1]
+                s += c2 * g2[k - u2]
+                s += c3 * g3[k - u3]
+                buf[k] = s
             for k in range(common_hi, last):
-                edge_terms(band_lo, band_hi, band, r, fi, N, i, k, x, lane)
+                edge_terms(band_lo, band_hi, band, r, fi, N, i, k, buf)
             wd = wheel_dof[i]
             for q in range(uv.shape[1]):
                 uv[lane, q] -= fi * keff_inv[q, wd]
+    if whi > wlo:
+        window_out(buf, x, lane, wlo, whi)
 
 
 @jit(inline=True)
-def edge_terms(band_lo, band_hi, band, r, fi, N, i, k, x, lane):
-    """The terms of band rows r .. r+3 (wheel i, force fi) that reach x[k, lane], in their order."""
+def edge_terms(band_lo, band_hi, band, r, fi, N, i, k, buf):
+    """The terms of band rows r .. r+3 (wheel i, force fi) that reach buf[k], in their order."""
     for q in range(4):
         if band_lo[r + q] <= k < band_hi[r + q]:
-            x[k, lane] += fi * N[i, q] * band[r + q, k - band_lo[r + q]]
+            buf[k] += fi * N[i, q] * band[r + q, k - band_lo[r + q]]
+
+
+@jit(inline=True)
+def window_in(x, buf, lane, lo, hi):
+    """buf[k] = x[k, lane] for lo <= k < hi."""
+    for k in range(np.uint64(lo), np.uint64(hi)):
+        buf[k] = x[k, lane]
+
+
+@jit(inline=True)
+def window_out(buf, x, lane, lo, hi):
+    """x[k, lane] = buf[k] for lo <= k < hi."""
+    for k in range(np.uint64(lo), np.uint64(hi)):
+        x[k, lane] = buf[k]
+
+
+@jit(inline=True)
+def lane_equations(b, A, delta, N, q, lane, bL, AL, dL, NL):
+    """Column ``lane`` of the lanes' contact equations (bL (nc, W), AL (nc, nc, W)), first guess
+    (dL (nc, W), from delta[q]) and shape functions (NL (nw, 4, W)) from one lane's b, A, N."""
+    for i in range(b.shape[0]):
+        bL[i, lane] = b[i]
+        dL[i, lane] = delta[q, i]
+        for j in range(b.shape[0]):
+            AL[i, j, lane] = A[i, j]
+    for i in range(N.shape[0]):
+        for k in range(4):
+            NL[i, k, lane] = N[i, k]
+
+
+@jit(inline=True)
+def idle_equations(bL, AL, dL, lane):
+    """Zeros in column ``lane`` of the lanes' contact equations (an idle lane: finite, no force)."""
+    for i in range(bL.shape[0]):
+        bL[i, lane] = 0.0
+        dL[i, lane] = 0.0
+        for j in range(bL.shape[0]):
+            AL[i, j, lane] = 0.0
+
+
+@jit(inline=True)
+def lane_solution(dL, fL, NL, q, lane, delta, force, N):
+    """Lane ``lane``'s Newton solution into delta[q] and force[lane], its shape functions into N."""
+    for i in range(dL.shape[0]):
+        delta[q, i] = dL[i, lane]
+        force[lane, i] = fL[i, lane]
+    for i in range(N.shape[0]):
+        for k in range(4):
+            N[i, k] = NL[i, k, lane]
 
 
 @jit(inline=True)
@@ -190,10 +258,13 @@ def make_kernel(W: int):
         local = np.empty(nw)
         b = np.empty(nc)
         A = np.empty((nc, nc))
-        work_J = np.empty((nc, nc))
-        work_r = np.empty(nc)
-        work_dF = np.empty(nc)
         fe = np.zeros(W)
+        xbuf = np.empty(n)
+        bL, dL, fL, rL, dFL = (np.zeros((nc, W)), np.zeros((nc, W)), np.zeros((nc, W)), np.zeros((nc, W)),
+                               np.zeros((nc, W)))
+        AL, JL = np.zeros((nc, nc, W)), np.zeros((nc, nc, W))
+        NL = np.zeros((nw, 4, W))
+        todo, iters = np.zeros(W, np.int64), np.zeros(W, np.int64)
         y1f, y2f, xf = y1.reshape(n * W), y2.reshape(n * W), x.reshape(n * W)
         nxt = queue[0]
         for _ in range(max_steps):
@@ -235,16 +306,17 @@ def make_kernel(W: int):
             # --- pass 1: x = L^-1 (M y1 + C y2 + fe f_ext); pass 2: x <- U^-1 x
             forward(Pp, Pi, Pm, Pc, Monly, Lp, Li, Lx, L1, L2, fe, ext_track, any_ext, y1f, y2f, x, xf)  # noqa: F821
             backward(Up, Ui, Ux, U1, U2, Udinv, x, xf)  # noqa: F821 - forward, backward, update: make_kernel's namespace
-            # --- each lane: vehicle predictor, contact, correction, vehicle update
+            # --- each lane: vehicle predictor and contact equations (lane-innermost, for the Newton)
             for ln in range(W):
                 q = prob[ln]
+                todo[ln] = q >= 0
                 if q < 0:
+                    idle_equations(bL, AL, dL, ln)
                     continue
-                st = lstep[ln]
                 up = x[:, ln]
                 vehicle_predictor(Mv, Cv, Kvinv, gravity, uv, vv, av, fe[ln], ext_vehicle, dt, ln,
                                   yv1, yv2, rv, uv_new)
-                t = st * dt
+                t = lstep[ln] * dt
                 for i in range(nw):
                     xw[i] = wheel_x0[i] + speed[q] * t
                     rough[i] = profile_height(prof_x0, prof_dx, prof, q, i, xw[i])
@@ -252,11 +324,18 @@ def make_kernel(W: int):
                                xw, rough, up, uv_new, ln, elem, N, local, b, A)
                 if nh > 0:
                     support_system(sup_sleeper, sup_ballast, sup_response, dof, elem, N, up, ln, nw, b, A)
-                fl = force[ln]
-                if solve_contact(b, A, hertz, nw, sup_k, sup_gap, delta[q], fl, 1e-13, 60,
-                                 work_J, work_r, work_dF) < 0:
+                lane_equations(b, A, delta, N, q, ln, bL, AL, dL, NL)
+            # --- the contact Newton of every lane at once
+            newton(bL, AL, hertz, nw, sup_k, sup_gap, dL, fL, 1e-13, 60, JL, rL, dFL, todo, iters)  # noqa: F821
+            # --- each lane: correction, vehicle update (or the end of a run whose contact failed)
+            for ln in range(W):
+                q = prob[ln]
+                if q < 0:
+                    continue
+                lane_solution(dL, fL, NL, q, ln, delta, force, N)
+                if iters[ln] < 0:
                     status[q] = CONTACT_FAILED
-                    reached[q] = st
+                    reached[q] = lstep[ln]
                     for cols, rows in ((u, u0), (v, v0), (a, a0_)):
                         swap_lane(rows, cols, q, ln, False)
                     for m in range(nv):
@@ -267,9 +346,9 @@ def make_kernel(W: int):
                         clear_lane(cols, ln)
                     prob[ln] = -1
                     continue
-                add_lane_response(band, band_lo, band_hi, Kvinv, wheel_dof, ln, elem, N, force, x, uv_new)
+                add_lane_response(band, band_lo, band_hi, Kvinv, wheel_dof, ln, elem, N, force, x, uv_new, xbuf)
                 if nh > 0:
-                    add_support_response(sup_response, nw, fl, up)
+                    add_support_response(sup_response, nw, force[ln], x[:, ln])
                 newmark_update(uv_new, uv, vv, av, dt, ln)
             # --- pass 3: Newmark update of the track, and the next step's predictor
             update(x, u, v, a, y1, y2, dt)  # noqa: F821
@@ -295,7 +374,8 @@ def make_kernel(W: int):
         queue[0] = nxt
         return True
 
-    space = dict(globals(), **{name: getattr(batch_lanes, f"{name}_{W}") for name in ("forward", "backward", "update")})
+    space = dict(globals(), **{name: getattr(batch_lanes, f"{name}_{W}") for name in ("forward", "backward", "update")},
+                 newton=getattr(batch_newton, f"newton_{W}"))
     kernel = types.FunctionType(run_batch.__code__, space, run_batch.__name__, None, run_batch.__closure__)
     kernel.__qualname__, kernel.__doc__ = run_batch.__qualname__, run_batch.__doc__
     return jit(kernel)

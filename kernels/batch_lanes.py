@@ -102,7 +102,8 @@ def update_{W}(x, u, v, a, y1, y2, dt):
 """
 
 
-def _expand(template: str, W: int) -> str:
+def expand(template: str, W: int) -> str:
+    """The source of ``template`` for W lanes: each line ending in "#L" once per lane l, "{l}" -> l."""
     out = []
     for line in template.format(W=W, l="{l}").splitlines():
         if line.endswith("#L"):
@@ -116,7 +117,7 @@ def _generate():
     space = {}
     for W in LANE_WIDTHS:
         for template in (_FORWARD, _BACKWARD, _UPDATE):
-            src = _expand(template, W)
+            src = expand(template, W)
             exec(compile(src, __file__, "exec"), globals(), space)   # noqa: S102 - our own templates
     return {name: jit(inline=True)(f) for name, f in space.items()}
 

@@ -157,13 +157,13 @@ def test_a_batch_in_chunks_equals_one_call(eleven, monkeypatch):
             assert np.array_equal(getattr(one.raw(b), key), getattr(raw, key)), (b, key)
 
 
-def _bad_profile(bad: int, from_step: int):
-    """start_state whose run ``bad`` meets a 10 m step up in the rail from step ``from_step`` on (its
-    profiles are sampled once a step, kernels.structs.Motion)."""
+def _bad_profile(bad: int, from_step: int, rise: float = 10.0, start_state=integrate.start_state):
+    """start_state whose run ``bad`` meets a step up of ``rise`` [m] in the rail from step
+    ``from_step`` on (its profiles are sampled once a step, kernels.structs.Motion)."""
     def start(p, wheel_x0, speeds, n_steps):
-        st = integrate.start_state(p, wheel_x0, speeds, n_steps)
+        st = start_state(p, wheel_x0, speeds, n_steps)
         assert np.allclose(st.motion.prof_dx, np.asarray(speeds) * p.settings["dt"])
-        st.motion.prof[bad, :, from_step:] += 10.0
+        st.motion.prof[bad, :, from_step:] += rise
         return st
     return start
 
@@ -185,6 +185,28 @@ def test_a_run_diverging_inside_a_batch(eleven, monkeypatch):
     with pytest.raises(RunDiverged, match="diverged at t = ") as err:
         integrate_batch(p, x0, speeds, steps, rec, lanes=4)
     assert err.value.index == 4
+
+
+def test_a_run_whose_contact_fails_inside_a_batch(eleven, monkeypatch):
+    """Run 4 of the eleven meets a rail 1e200 m high at step 60: its contact Newton fails
+    (CONTACT_FAILED) while the lanes beside it converge in the same Newton; it stops where the
+    single-run kernel stops it, and the other ten give the single-run kernel's records bit for bit."""
+    from railviz_kernels.newmark import CONTACT_FAILED
+
+    p, x0, rec, speeds, steps = eleven
+    old = integrate_many(p, x0, speeds, steps, rec)
+    monkeypatch.setattr(batch, "start_state", _bad_profile(4, 60, 1e200))
+    lb = LaneBatch(p, x0, speeds, steps, rec, lanes=4)
+    assert not lb.advance(10**9)
+    assert lb.failed() == [4] and lb.records.status[4] == CONTACT_FAILED
+    monkeypatch.setattr(integrate, "start_state", _bad_profile(0, 60, 1e200))
+    with pytest.raises(railviz.SimulationError) as alone:
+        integrate_many(p, x0, speeds[4:5], steps[4:5], rec)
+    assert str(lb.error(4)) == str(alone.value) and "contact" in str(alone.value)
+    for b in range(len(speeds)):
+        if b != 4:
+            for key in RECORDS:
+                assert np.array_equal(getattr(old[b], key), getattr(lb.raw(b), key)), (b, key)
 
 
 def test_a_sweep_group_names_the_run_that_diverged(monkeypatch):
