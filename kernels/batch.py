@@ -14,9 +14,10 @@ next to each other, so each index and matrix value loaded serves W problems and 
    its entries in columns i-1 and i-2 applied from registers holding the last two rows' results,
    so that the chain of dependences between rows does not run through memory);
 2. the backward substitution with U, row by row (the same with columns i+1 and i+2);
-3. (after each lane's contact, solved as in the single-run kernel, on a strided view of its
-   column; the correction's loops with unsigned indices, :func:`add_lane_response`) the Newmark
-   update fused with the next step's predictor.
+3. (after the contact: each lane's equations assembled as in the single-run kernel, on a
+   strided view of its column, then the Newton of all lanes at once, lane-innermost,
+   :mod:`kernels.batch_newton`; each lane's correction in a contiguous copy of its column,
+   :func:`add_lane_response`) the Newmark update fused with the next step's predictor.
 
 The problems form a queue: a lane whose problem has run its steps (or stopped: NON_FINITE,
 RUNAWAY, CONTACT_FAILED) takes the next one, so runs of different lengths keep the lanes busy;
