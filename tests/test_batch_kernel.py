@@ -14,6 +14,7 @@ from railviz.engine.batch import LaneBatch, RunDiverged, integrate_batch, lanes_
 from railviz.engine.cost import MAX_LANES
 from railviz.engine.integrate import integrate_many, prepare
 from railviz.engine.run import simulate_many
+from railviz_kernels.batch import run_batch
 from railviz_kernels.batch_lanes import LANE_WIDTHS
 
 SHORT = {"settings.line_length": 32.0}
@@ -51,6 +52,22 @@ def test_batch_kernel_equals_the_single_run_kernel(case):
         for key in ("delta_dyn", "z_sl"):
             assert abs(getattr(n, key) - getattr(o, key)) <= RTOL * abs(getattr(o, key)), key
         assert n.contact_loss == o.contact_loss
+
+
+def test_one_run_takes_the_batch_kernel_with_the_single_run_kernels_results(monkeypatch):
+    """simulate (one speed: the dashboard's and the CLI's run) goes through the batch kernel on one
+    lane; its records equal those of the single-run kernel (simulate_many's pairs) bit for bit."""
+    calls = []
+    monkeypatch.setattr(batch, "run_batch", lambda W, *a: calls.append(W) or run_batch(W, *a))
+    name, over = CASES["flat"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", railviz.RailvizWarning)
+        one = railviz.simulate(name, 230.0, **SHORT, **over)
+        assert calls and set(calls) == {1}
+        pair = simulate_many(name, [230.0, 280.0], **SHORT, **over)[0]
+    for key in ("contact_force", "compression", "vehicle", "sleeper_deflection", "field_w"):
+        assert np.array_equal(getattr(one, key), getattr(pair, key)), key
+    assert (one.delta_dyn, one.z_sl) == (pair.delta_dyn, pair.z_sl)
 
 
 @pytest.fixture(scope="module")
