@@ -38,8 +38,9 @@ def lanes_for(n_runs: int) -> int:
 
 
 # CPU time of one step of a batch whose W lanes are all busy, relative to one lane (aln668, 1008
-# DOF, measured 2026-12-20 on the 2-core machine: 17.4, 24.2, 33.6, 57.5, 104.6 ns per DOF-step).
-LANE_STEP_COST = {1: 1.0, 2: 1.39, 4: 1.93, 8: 3.31, 16: 6.01}
+# DOF, 2026-12-20 on the 2-core machine, the widths advanced in turn by 100 steps, three runs: one
+# lane 15.5 ns per DOF-step; the lanes' Newton at once makes a lane's share cheaper the wider).
+LANE_STEP_COST = {1: 1.0, 2: 1.23, 4: 1.58, 8: 2.53, 16: 4.27}
 
 
 def lane_makespan(n_steps, lanes: int) -> int:
