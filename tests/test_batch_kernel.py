@@ -70,6 +70,24 @@ def test_one_run_takes_the_batch_kernel_with_the_single_run_kernels_results(monk
     assert (one.delta_dyn, one.z_sl) == (pair.delta_dyn, pair.z_sl)
 
 
+def test_the_runs_start_from_one_bowl_with_each_speeds_own_rates():
+    """start_state differentiates the static bowl once for all speeds (and factors M once): each
+    run's t = 0 rates equal those of its own moving_start (a bowl and a spsolve of its own), bit
+    for bit, with hanging sleepers (the static state's active set) and at speed 0."""
+    from railviz.model.system import moving_start
+
+    sc = railviz.load_scenario("manchester1").with_overrides({**SHORT, **CASES["hanging_zone"][1]})
+    p = prepare(sc)
+    x0 = 1.0 + p.vehicle.wheel_offset - p.vehicle.wheel_offset[0]
+    speeds = np.array([0.0, 30.0, 90.0])
+    st = integrate.start_state(p, x0, speeds, np.full(3, 20))
+    for b, V in enumerate(speeds):
+        own = moving_start(p.track, p.vehicle, x0, float(V), p.settings["hertz_coefficient"], p.settings,
+                           p.factored.static_lu, st.motion.prof[b, :, 0])
+        for got, want in zip((st.state.v[b], st.state.a[b], st.state.vv[b], st.state.av[b]), own):
+            assert np.array_equal(got, want) and (V == 0.0) == (not np.any(want))
+
+
 @pytest.fixture(scope="module")
 def eleven():
     """(prepared, wheel x0, recorded DOFs, speeds, steps): eleven runs of lengths 30..400 steps

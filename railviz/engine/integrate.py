@@ -10,11 +10,12 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse.linalg as sla
 
 from railviz.engine.cost import N_WHEELS, ns_per_step
 from railviz.errors import SimulationError
 from railviz.model.excitation import Excitation, build_excitation
-from railviz.model.system import Factored, moving_start, prepare_track, prepare_vehicle, static_state
+from railviz.model.system import Factored, moving_start, prepare_track, prepare_vehicle, static_bowl, static_state
 from railviz.model.track import TrackModel
 from railviz.model.vehicle import VehicleModel
 from railviz_kernels import newmark
@@ -135,8 +136,12 @@ def start_state(p: Prepared, wheel_x0, speeds, n_steps) -> Start:
     closure0 = ut[sd] - ut[bd]                   # the hanging sleepers' closures (first guesses)
     u, v, a = np.tile(ut, (B, 1)), np.zeros((B, n)), np.zeros((B, n))
     uvv, vv, av = np.tile(uv, (B, 1)), np.zeros((B, nv)), np.zeros((B, nv))
+    bowl, mass_lu = None, None                   # the same at every speed: once for the B runs
+    if np.any(speeds != 0.0):
+        bowl, mass_lu = static_bowl(track, vm, wheel_x0, kh, rough0, fac.static_lu), sla.splu(track.M.tocsc())
     for b, V in enumerate(speeds):
-        v[b], a[b], vv[b], av[b] = moving_start(track, vm, wheel_x0, float(V), kh, s, fac.static_lu, rough0)
+        v[b], a[b], vv[b], av[b] = moving_start(track, vm, wheel_x0, float(V), kh, s, fac.static_lu, rough0, bowl,
+                                                mass_lu)
     delta = np.tile(np.r_[d0, closure0], (B, 1))
     motion = Motion(wheel_x0, speeds, float(dt), steps, float(kh), prof_x0, prof_dx, prof, 1.0)
     return Start(motion, State(u, v, a, uvv, vv, av, delta), ut, uv, F0, d0)

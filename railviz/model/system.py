@@ -184,8 +184,19 @@ def roughness(settings: dict, x) -> np.ndarray:
     return settings["corrugation_amplitude"] * np.sin(2 * np.pi * np.asarray(x) / settings["corrugation_wavelength"])
 
 
+STEP_H = 1e-3   # [m] the central difference of moving_start's bowl: well inside an element
+
+
+def static_bowl(track: TrackModel, vehicle: VehicleModel, wheel_x, kh: float, rough, static_lu=None):
+    """The static states (:func:`static_state`) at ``wheel_x`` -/+ STEP_H [m], the rail head's
+    heights ``rough`` (nw,) [m] left in place: what :func:`moving_start` differentiates, the same
+    for every speed (a batch of runs computes it once)."""
+    wheel_x = np.asarray(wheel_x, float)
+    return tuple(static_state(track, vehicle, wheel_x + d, kh, rough, static_lu) for d in (-STEP_H, STEP_H))
+
+
 def moving_start(track: TrackModel, vehicle: VehicleModel, wheel_x, speed: float, kh: float, settings: dict,
-                 static_lu=None, rough=None):
+                 static_lu=None, rough=None, bowl=None, mass_lu=None):
     """Velocities and accelerations at t = 0 of a run at ``speed`` [m/s] that starts from the static
     equilibrium at ``wheel_x`` [m]: the static state moving with the train.  Velocities are those
     of the static deflection bowl carried along the line, v = V du_s/dx (a central difference of
@@ -196,20 +207,22 @@ def moving_start(track: TrackModel, vehicle: VehicleModel, wheel_x, speed: float
     launches a start-up transient of the order of V times the bowl's slope: on a very soft support
     it threw the contact force from 46.6 to 0 kN within 3 steps.
     ``rough`` (nw,) [m]: the heights the wheels see at ``wheel_x`` (default: the corrugation of
-    ``settings``, :func:`roughness`).
+    ``settings``, :func:`roughness`).  ``bowl``: :func:`static_bowl` of these (default: computed);
+    ``mass_lu``: track.M factored by ``splu`` (the same solution as ``spsolve``'s; default: spsolve).
     Returns (v_track, a_track, v_vehicle, a_vehicle); zeros for a standing vehicle.
     """
     nt, nv = track.n_dof, vehicle.M.shape[0]
     if speed == 0.0:
         return np.zeros(nt), np.zeros(nt), np.zeros(nv), np.zeros(nv)
-    lu = static_lu if static_lu is not None else sla.splu(track.K.tocsc())
-    wheel_x = np.asarray(wheel_x, float)
-    h = 1e-3                                                          # [m], well inside an element
-    rough = roughness(settings, wheel_x) if rough is None else np.asarray(rough, float)
-    lo, hi = (static_state(track, vehicle, wheel_x + d, kh, rough, lu) for d in (-h, h))
+    if bowl is None:
+        lu = static_lu if static_lu is not None else sla.splu(track.K.tocsc())
+        rough = roughness(settings, np.asarray(wheel_x, float)) if rough is None else np.asarray(rough, float)
+        bowl = static_bowl(track, vehicle, wheel_x, kh, rough, lu)
+    lo, hi = bowl
+    h = STEP_H
     vt = speed * (hi[0] - lo[0]) / (2 * h)
     vv = speed * (hi[1] - lo[1]) / (2 * h)
-    at = sla.spsolve(track.M.tocsc(), -(track.C @ vt))
+    at = sla.spsolve(track.M.tocsc(), -(track.C @ vt)) if mass_lu is None else mass_lu.solve(-(track.C @ vt))
     av = np.linalg.solve(vehicle.M, -(vehicle.C @ vv))
     return vt, at, vv, av
 
