@@ -35,6 +35,7 @@ from numba import config, typeof
 
 from . import batch_lanes, batch_newton
 from .batch_lanes import LANE_WIDTHS
+from .contact import solve_contact
 from .jit import jit
 from .newmark import (
     CONTACT_FAILED,
@@ -266,6 +267,7 @@ def make_kernel(W: int):
         AL, JL = np.zeros((nc, nc, W)), np.zeros((nc, nc, W))
         NL = np.zeros((nw, 4, W))
         todo, iters = np.zeros(W, np.int64), np.zeros(W, np.int64)
+        work_J, work_r, work_dF = np.empty((nc, nc)), np.empty(nc), np.empty(nc)   # W = 1: solve_contact's
         y1f, y2f, xf = y1.reshape(n * W), y2.reshape(n * W), x.reshape(n * W)
         nxt = queue[0]
         for _ in range(max_steps):
@@ -325,15 +327,21 @@ def make_kernel(W: int):
                                xw, rough, up, uv_new, ln, elem, N, local, b, A)
                 if nh > 0:
                     support_system(sup_sleeper, sup_ballast, sup_response, dof, elem, N, up, ln, nw, b, A)
-                lane_equations(b, A, delta, N, q, ln, bL, AL, dL, NL)
+                if W == 1:                 # one lane: its Newton as the single-run kernel's, in place
+                    iters[ln] = solve_contact(b, A, hertz, nw, sup_k, sup_gap, delta[q], force[ln], 1e-13, 60,
+                                              work_J, work_r, work_dF)
+                else:
+                    lane_equations(b, A, delta, N, q, ln, bL, AL, dL, NL)
             # --- the contact Newton of every lane at once
-            newton(bL, AL, hertz, nw, sup_k, sup_gap, dL, fL, 1e-13, 60, JL, rL, dFL, todo, iters)  # noqa: F821
+            if W > 1:
+                newton(bL, AL, hertz, nw, sup_k, sup_gap, dL, fL, 1e-13, 60, JL, rL, dFL, todo, iters)  # noqa: F821
             # --- each lane: correction, vehicle update (or the end of a run whose contact failed)
             for ln in range(W):
                 q = prob[ln]
                 if q < 0:
                     continue
-                lane_solution(dL, fL, NL, q, ln, delta, force, N)
+                if W > 1:
+                    lane_solution(dL, fL, NL, q, ln, delta, force, N)
                 if iters[ln] < 0:
                     status[q] = CONTACT_FAILED
                     reached[q] = lstep[ln]

@@ -225,7 +225,8 @@ def test_a_run_diverging_inside_a_batch(eleven, monkeypatch):
 def test_a_run_whose_contact_fails_inside_a_batch(eleven, monkeypatch):
     """Run 4 of the eleven meets a rail 1e200 m high at step 60: its contact Newton fails
     (CONTACT_FAILED) while the lanes beside it converge in the same Newton; it stops where the
-    single-run kernel stops it, and the other ten give the single-run kernel's records bit for bit."""
+    single-run kernel stops it (on 4 lanes and alone on one), and the other ten give the
+    single-run kernel's records bit for bit."""
     from railviz_kernels.newmark import CONTACT_FAILED
 
     p, x0, rec, speeds, steps = eleven
@@ -238,6 +239,9 @@ def test_a_run_whose_contact_fails_inside_a_batch(eleven, monkeypatch):
     with pytest.raises(railviz.SimulationError) as alone:
         integrate_many(p, x0, speeds[4:5], steps[4:5], rec)
     assert str(lb.error(4)) == str(alone.value) and "contact" in str(alone.value)
+    monkeypatch.setattr(batch, "start_state", _bad_profile(0, 60, 1e200))
+    one = LaneBatch(p, x0, speeds[4:5], steps[4:5], rec, lanes=1)      # one lane: solve_contact in place
+    assert not one.advance(10**9) and str(one.error(0)) == str(alone.value)
     for b in range(len(speeds)):
         if b != 4:
             for key in RECORDS:

@@ -38,9 +38,9 @@ def lanes_for(n_runs: int) -> int:
 
 
 # CPU time of one step of a batch whose W lanes are all busy, relative to one lane (aln668, 1008
-# DOF, 2026-12-20 on the 2-core machine, the widths advanced in turn by 100 steps, three runs: one
-# lane 15.5 ns per DOF-step; the lanes' Newton at once makes a lane's share cheaper the wider).
-LANE_STEP_COST = {1: 1.0, 2: 1.23, 4: 1.58, 8: 2.53, 16: 4.27}
+# DOF, 2026-12-20 on the 2-core machine, the widths advanced in turn by 100 steps, two runs: one
+# lane 20 ns per DOF-step; the lanes' Newton at once makes a lane's share cheaper the wider).
+LANE_STEP_COST = {1: 1.0, 2: 1.40, 4: 1.65, 8: 2.5, 16: 4.26}
 
 
 def lane_makespan(n_steps, lanes: int) -> int:
