@@ -60,7 +60,7 @@ def compute_rows(scenario, speeds_kmh, limits=None) -> list[dict]:
         if len(speeds_kmh) == 1 or failed is not None:
             raise SimulationError(f"{scenario.name} at {speeds_kmh[failed or 0]:g} km/h: {exc}") from None
         return [compute_row(scenario, v, limits) for v in speeds_kmh]   # find which speed failed
-    return [{k: r.summary()[k] for k in ROW_FIELDS} for r in results]
+    return [{k: s[k] for k in ROW_FIELDS} for s in (r.summary() for r in results)]   # one summary a run
 
 
 def compute_rows_quiet(scenario, speeds_kmh, limits=None) -> list[dict]:

@@ -51,7 +51,7 @@ def _sweep_rows(use_batch: bool):
 
     def pairs(scenario, speeds_kmh, limits=None):
         res = simulate_many(scenario, speeds_kmh, **runner._limit_kw(limits))
-        return [{k: r.summary()[k] for k in runner.ROW_FIELDS} for r in res]
+        return [{k: s[k] for k in runner.ROW_FIELDS} for s in (r.summary() for r in res)]
 
     return runner.compute_rows if use_batch else pairs
 
