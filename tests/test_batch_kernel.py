@@ -14,6 +14,7 @@ from railviz.engine.batch import LaneBatch, RunDiverged, integrate_batch, lanes_
 from railviz.engine.cost import MAX_LANES
 from railviz.engine.integrate import integrate_many, prepare
 from railviz.engine.run import simulate_many
+from railviz_kernels.batch import run_batch
 from railviz_kernels.batch_lanes import LANE_WIDTHS
 
 SHORT = {"settings.line_length": 32.0}
@@ -51,6 +52,40 @@ def test_batch_kernel_equals_the_single_run_kernel(case):
         for key in ("delta_dyn", "z_sl"):
             assert abs(getattr(n, key) - getattr(o, key)) <= RTOL * abs(getattr(o, key)), key
         assert n.contact_loss == o.contact_loss
+
+
+def test_one_run_takes_the_batch_kernel_with_the_single_run_kernels_results(monkeypatch):
+    """simulate (one speed: the dashboard's and the CLI's run) goes through the batch kernel on one
+    lane; its records equal those of the single-run kernel (simulate_many's pairs) bit for bit."""
+    calls = []
+    monkeypatch.setattr(batch, "run_batch", lambda W, *a: calls.append(W) or run_batch(W, *a))
+    name, over = CASES["flat"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", railviz.RailvizWarning)
+        one = railviz.simulate(name, 230.0, **SHORT, **over)
+        assert calls and set(calls) == {1}
+        pair = simulate_many(name, [230.0, 280.0], **SHORT, **over)[0]
+    for key in ("contact_force", "compression", "vehicle", "sleeper_deflection", "field_w"):
+        assert np.array_equal(getattr(one, key), getattr(pair, key)), key
+    assert (one.delta_dyn, one.z_sl) == (pair.delta_dyn, pair.z_sl)
+
+
+def test_the_runs_start_from_one_bowl_with_each_speeds_own_rates():
+    """start_state differentiates the static bowl once for all speeds (and factors M once): each
+    run's t = 0 rates equal those of its own moving_start (a bowl and a spsolve of its own), bit
+    for bit, with hanging sleepers (the static state's active set) and at speed 0."""
+    from railviz.model.system import moving_start
+
+    sc = railviz.load_scenario("manchester1").with_overrides({**SHORT, **CASES["hanging_zone"][1]})
+    p = prepare(sc)
+    x0 = 1.0 + p.vehicle.wheel_offset - p.vehicle.wheel_offset[0]
+    speeds = np.array([0.0, 30.0, 90.0])
+    st = integrate.start_state(p, x0, speeds, np.full(3, 20))
+    for b, V in enumerate(speeds):
+        own = moving_start(p.track, p.vehicle, x0, float(V), p.settings["hertz_coefficient"], p.settings,
+                           p.factored.static_lu, st.motion.prof[b, :, 0])
+        for got, want in zip((st.state.v[b], st.state.a[b], st.state.vv[b], st.state.av[b]), own):
+            assert np.array_equal(got, want) and (V == 0.0) == (not np.any(want))
 
 
 @pytest.fixture(scope="module")
@@ -157,13 +192,13 @@ def test_a_batch_in_chunks_equals_one_call(eleven, monkeypatch):
             assert np.array_equal(getattr(one.raw(b), key), getattr(raw, key)), (b, key)
 
 
-def _bad_profile(bad: int, from_step: int):
-    """start_state whose run ``bad`` meets a 10 m step up in the rail from step ``from_step`` on (its
-    profiles are sampled once a step, kernels.structs.Motion)."""
+def _bad_profile(bad: int, from_step: int, rise: float = 10.0, start_state=integrate.start_state):
+    """start_state whose run ``bad`` meets a step up of ``rise`` [m] in the rail from step
+    ``from_step`` on (its profiles are sampled once a step, kernels.structs.Motion)."""
     def start(p, wheel_x0, speeds, n_steps):
-        st = integrate.start_state(p, wheel_x0, speeds, n_steps)
+        st = start_state(p, wheel_x0, speeds, n_steps)
         assert np.allclose(st.motion.prof_dx, np.asarray(speeds) * p.settings["dt"])
-        st.motion.prof[bad, :, from_step:] += 10.0
+        st.motion.prof[bad, :, from_step:] += rise
         return st
     return start
 
@@ -185,6 +220,32 @@ def test_a_run_diverging_inside_a_batch(eleven, monkeypatch):
     with pytest.raises(RunDiverged, match="diverged at t = ") as err:
         integrate_batch(p, x0, speeds, steps, rec, lanes=4)
     assert err.value.index == 4
+
+
+def test_a_run_whose_contact_fails_inside_a_batch(eleven, monkeypatch):
+    """Run 4 of the eleven meets a rail 1e200 m high at step 60: its contact Newton fails
+    (CONTACT_FAILED) while the lanes beside it converge in the same Newton; it stops where the
+    single-run kernel stops it (on 4 lanes and alone on one), and the other ten give the
+    single-run kernel's records bit for bit."""
+    from railviz_kernels.newmark import CONTACT_FAILED
+
+    p, x0, rec, speeds, steps = eleven
+    old = integrate_many(p, x0, speeds, steps, rec)
+    monkeypatch.setattr(batch, "start_state", _bad_profile(4, 60, 1e200))
+    lb = LaneBatch(p, x0, speeds, steps, rec, lanes=4)
+    assert not lb.advance(10**9)
+    assert lb.failed() == [4] and lb.records.status[4] == CONTACT_FAILED
+    monkeypatch.setattr(integrate, "start_state", _bad_profile(0, 60, 1e200))
+    with pytest.raises(railviz.SimulationError) as alone:
+        integrate_many(p, x0, speeds[4:5], steps[4:5], rec)
+    assert str(lb.error(4)) == str(alone.value) and "contact" in str(alone.value)
+    monkeypatch.setattr(batch, "start_state", _bad_profile(0, 60, 1e200))
+    one = LaneBatch(p, x0, speeds[4:5], steps[4:5], rec, lanes=1)      # one lane: solve_contact in place
+    assert not one.advance(10**9) and str(one.error(0)) == str(alone.value)
+    for b in range(len(speeds)):
+        if b != 4:
+            for key in RECORDS:
+                assert np.array_equal(getattr(old[b], key), getattr(lb.raw(b), key)), (b, key)
 
 
 def test_a_sweep_group_names_the_run_that_diverged(monkeypatch):
