@@ -11,8 +11,10 @@ calls the callback directly.
 from __future__ import annotations
 
 import gc
+import logging
 import os
 import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import cache
@@ -24,6 +26,8 @@ from panel.io.state import set_curdoc
 from railviz.dashboard.safe import esc_html
 
 WORKERS = max(2, min(4, os.cpu_count() or 2))
+TIMING = os.environ.get("RAILVIZ_TIMING") == "1"   # log how long each browser change holds the event loop
+LOG = logging.getLogger("railviz.dashboard")
 
 
 @dataclass
@@ -149,8 +153,12 @@ class _Held:
     _debounce = 0
 
     def _change_event(self, doc) -> None:
+        t0 = time.perf_counter()
         with hold(doc):
             super()._change_event(doc)
+        if TIMING:
+            LOG.warning("railviz-timing browser change of %s held the event loop %.3f s (at=%.3f)",
+                        type(self).__name__, time.perf_counter() - t0, time.time())
 
 
 @cache
