@@ -171,3 +171,35 @@ def test_the_ground_view_draws_the_response_curve_for_the_current_track(monkeypa
     g.model.track_variation = "soft spot"               # non-periodic: no curve, said so
     assert g.result.response is None and "non-periodic" in plain(g.response_note.object)
     assert not g.response_plot.visible
+
+
+def test_the_live_curve_process_gives_the_same_curve_and_a_dead_one_is_replaced():
+    """A served page's live curve is computed in a process of its own (no GIL shared with the event
+    loop): the same curve as in this process; a process that died (killed) is replaced on the next
+    curve instead of failing every curve after it."""
+    import os
+    import signal
+    import time
+
+    from railviz.dashboard import periodic
+    from railviz.dashboard.session import SessionModel
+
+    inputs = SessionModel().inputs()
+    here = periodic.compute_curve(inputs)
+    try:
+        there = periodic.compute_in_process(inputs)
+        assert there.rows == here.rows and (there.vc, there.vc_delta) == (here.vc, here.vc_delta)
+        ex = periodic._PROCESS[0]
+        (pid,) = list(ex._processes)
+        os.kill(pid, signal.SIGKILL)
+        for _ in range(100):                         # the pool notices its worker's death
+            if getattr(ex, "_broken", False):
+                break
+            time.sleep(0.05)
+        again = periodic.compute_in_process(inputs)
+        assert periodic._PROCESS[0] is not ex
+        assert again.rows == here.rows
+    finally:
+        if periodic._PROCESS[0] is not None:
+            periodic._PROCESS[0].shutdown(wait=True, cancel_futures=True)
+            periodic._PROCESS[0] = None

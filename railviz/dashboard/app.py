@@ -195,7 +195,7 @@ def start_server() -> None:
     allow_long_links()
     if TIMING and not any(getattr(cb, "railviz", False) for cb in gc.callbacks):
         gc.callbacks.append(_log_gc)
-    runtime.start(warm=_warm)
+    runtime.start(warm=_warm, live_in_process=True)
 
 
 # bytes: the longest request line and headers the server reads.  Tornado's default, 64 kB, closed

@@ -17,6 +17,7 @@ ranges on the same grid, computed once per the other settings (:func:`map_key`) 
 """
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -96,9 +97,57 @@ def not_periodic_reason(variation: str) -> str:
 
 
 def curve_job(inputs: dict, pin: bool = False):
-    """The shared job of the periodic curve of ``inputs`` (raises a UserError for invalid inputs)."""
+    """The shared job of the periodic curve of ``inputs`` (raises a UserError for invalid inputs); in
+    a server (:attr:`railviz.dashboard.runtime.Runtime.live_in_process`) computed in the live-curve
+    process (:func:`compute_in_process`)."""
     snap = dict(inputs)
-    return CURVES.get_or_start(curve_key(snap), lambda progress: compute_curve(snap), pin=pin)
+
+    def compute(progress):
+        if runtime.start().live_in_process:
+            return compute_in_process(snap)
+        return compute_curve(snap)
+    return CURVES.get_or_start(curve_key(snap), compute, pin=pin)
+
+
+_PROCESS: list = [None]
+_PROCESS_LOCK = threading.Lock()
+
+
+def compute_in_process(inputs: dict) -> PeriodicCurve:
+    """:func:`compute_curve` in the served dashboard's live-curve process (started on first use; a
+    new one if it died).  Why a process: the curve's steady states release the GIL in each kernel,
+    FFT and LAPACK call, a dozen times a speed, and take it back after each; beside a thread running
+    Python (the event loop handling a slider change, building a page or serialising an update) each
+    taking back waited for the switch interval (5 ms): measured in one process, 0.056 s alone and
+    2.0-2.9 s beside one Python thread (0.24-0.34 s with a 0.2 ms switch interval).  In a process of
+    its own the curve shares the cores, not the GIL.  The process ignores Ctrl-C (the server's) and
+    dies with the server (:func:`railviz.analysis.runner._worker_init`)."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    for attempt in (0, 1):
+        with _PROCESS_LOCK:
+            if _PROCESS[0] is None:
+                _PROCESS[0] = _live_process()
+            ex = _PROCESS[0]
+        try:
+            return ex.submit(compute_curve, inputs).result()
+        except BrokenProcessPool:
+            with _PROCESS_LOCK:
+                if _PROCESS[0] is ex:
+                    _PROCESS[0] = None
+            if attempt:
+                raise
+
+
+def _live_process():
+    import multiprocessing as mp
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    from railviz.analysis.runner import _worker_init
+
+    ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
+    return ProcessPoolExecutor(1, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(), None))
 
 
 # -- the map of V_c over pad x ballast stiffness ----------------------------------------------------------

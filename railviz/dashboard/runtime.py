@@ -39,6 +39,7 @@ class Runtime:
     ground_pool: ThreadPoolExecutor   # ground analyses: they wait for the warm-up, on a worker of their own
     live_pool: ThreadPoolExecutor | None = None   # the live periodic curves (each ~0.1 s; never behind a sweep)
     map_pool: ThreadPoolExecutor | None = None    # the V_c maps (seconds each; one at a time)
+    live_in_process: bool = False    # the live periodic curves computed in a process of their own (a server)
     warmed: threading.Event = field(default_factory=threading.Event)
     warmup: threading.Thread | None = None
 
@@ -47,9 +48,11 @@ _RUNTIME: Runtime | None = None
 _LOCK = threading.Lock()
 
 
-def start(warm=None) -> Runtime:
+def start(warm=None, live_in_process: bool = False) -> Runtime:
     """The process's runtime, created on the first call (idempotent).  ``warm()``, if given on
     the first call, runs on a thread of its own; :func:`after_warmup` waits for it.
+    ``live_in_process`` (a server; ``RAILVIZ_LIVE_PROCESS=0`` turns it off): the live periodic
+    curves are computed in a worker process (:func:`railviz.dashboard.periodic.curve_job`).
 
     Nothing that waits for another job runs on a pool that job needs: the warm-up (which waits
     for its receptance and sweep jobs) is not on the run pool, and the ground analyses (which wait
@@ -69,6 +72,7 @@ def start(warm=None) -> Runtime:
                      ThreadPoolExecutor(max_workers=1, thread_name_prefix="railviz-ground"),
                      ThreadPoolExecutor(max_workers=2, thread_name_prefix="railviz-live"),
                      ThreadPoolExecutor(max_workers=1, thread_name_prefix="railviz-map"))
+        rt.live_in_process = bool(live_in_process) and os.environ.get("RAILVIZ_LIVE_PROCESS", "1") != "0"
         if warm is None:
             rt.warmed.set()
         else:
