@@ -154,3 +154,27 @@ def test_a_heavier_jobs_run_pauses_between_chunks_while_a_live_curve_is_pending(
     for name in ("contact_force", "sleeper_deflection", "field_w"):
         assert np.array_equal(getattr(ref, name), getattr(got, name)), name
     assert integrate.chunk_steps(1008, 4, 1) > 1               # outside the job: the usual chunks again
+
+
+def test_jobs_see_the_interpreter_stopping_before_python_joins_the_pools():
+    """At exit Python calls threading's exit hooks, last registered first, and concurrent.futures'
+    hooks join every pool thread while the main thread still counts as alive: jobs.STOPPING must be
+    set before those joins (registered after them), and check_running() must then raise."""
+    import concurrent.futures.process
+    import concurrent.futures.thread
+    import threading
+
+    import pytest
+
+    from railviz.dashboard import jobs
+
+    hooks = [getattr(h, "func", h) for h in threading._threading_atexits]      # functools.partial each
+    mine = hooks.index(jobs.STOPPING.set)
+    assert mine > hooks.index(concurrent.futures.thread._python_exit)
+    assert mine > hooks.index(concurrent.futures.process._python_exit)
+    jobs.STOPPING.set()
+    try:
+        with pytest.raises(jobs.ServerStopping):
+            jobs.check_running()
+    finally:
+        jobs.STOPPING.clear()

@@ -361,6 +361,8 @@ def _run_periodic(plan: MapPlan, workers, progress, grid=None):
     done = [0]
 
     def one(sc):
+        if progress is not None:              # before the point too: a progress that raises (the dashboard's
+            progress(done[0], plan.n_points)  # server stopping) ends the map's queued points at once
         out = periodic_point(periodic_model(sc, **(FAST if grid is None else grid)), plan.speeds, step)
         done[0] += 1
         if progress is not None:

@@ -7,6 +7,8 @@ at once.  Failed jobs are dropped so that asking again retries.
 """
 from __future__ import annotations
 
+import concurrent.futures.process  # noqa: F401 - their exit hooks registered before STOPPING's (below)
+import concurrent.futures.thread  # noqa: F401
 import threading
 import time
 from concurrent.futures import Executor, Future
@@ -18,11 +20,20 @@ class ServerStopping(RuntimeError):
     """The process is shutting down: a job ends at its next progress report instead of running on."""
 
 
+# Set when the interpreter starts to shut down.  Python's threading shutdown calls the functions
+# registered with threading._register_atexit (the hook concurrent.futures itself uses), last
+# registered first, and only then joins the pools' threads: registered after concurrent.futures'
+# own (imported first), this one runs before their joins.  The main thread still counts as alive
+# during those joins, so is_alive() alone did not see the stop.
+STOPPING = threading.Event()
+threading._register_atexit(STOPPING.set)
+
+
 def check_running() -> None:
-    """Raise :class:`ServerStopping` once the interpreter is shutting down (the main thread has ended,
-    e.g. ``panel serve`` stopped by SIGTERM): Python waits for the pools' threads before it exits, and
-    a warm-up's maps and sweeps kept a stopped server alive for a minute."""
-    if not threading.main_thread().is_alive():
+    """Raise :class:`ServerStopping` once the interpreter is shutting down (e.g. ``panel serve``
+    stopped by SIGTERM; :data:`STOPPING`, or the main thread ended): Python waits for the pools'
+    threads before it exits, and a warm-up's maps and sweeps kept a stopped server alive for a minute."""
+    if STOPPING.is_set() or not threading.main_thread().is_alive():
         raise ServerStopping("the server is stopping")
 
 

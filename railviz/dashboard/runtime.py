@@ -83,8 +83,30 @@ def start(warm=None, live_in_process: bool = False) -> Runtime:
                     rt.warmed.set()
             rt.warmup = threading.Thread(target=run, name="railviz-warm-up", daemon=True)
             rt.warmup.start()
+            threading.Thread(target=exit_when_stopped, name="railviz-exit", daemon=True).start()
         _RUNTIME = rt
         return rt
+
+
+STOP_GRACE_S = 3.0   # a stopped server's pools get this long to finish before the process exits
+
+
+def exit_when_stopped(grace_s: float = STOP_GRACE_S, poll_s: float = 0.2) -> None:
+    """(A daemon thread of a server.)  Once the interpreter shuts down (``panel serve`` stopped by
+    SIGTERM or Ctrl-C: :data:`railviz.dashboard.jobs.STOPPING`), give the pools' threads
+    ``grace_s`` seconds, then end the process with ``os._exit(0)``.  Python joins every pool
+    thread at exit, and a job's progress checks (:func:`~railviz.dashboard.jobs.check_running`)
+    end it only between its steps: a thread inside a Numba compile or a long kernel call (a fresh
+    install's first V_c map in the warm-up) kept the stopped server alive for 12 s and more (the
+    install check allows 10).  The shared caches are written whole or not at all (temporary file
+    and rename), so nothing is left half-written."""
+    from railviz.dashboard.jobs import STOPPING
+
+    main = threading.main_thread()
+    while main.is_alive() and not STOPPING.wait(poll_s):
+        pass
+    time.sleep(grace_s)
+    os._exit(0)
 
 
 def keep_built_objects() -> None:
