@@ -183,6 +183,7 @@ def test_the_live_curve_process_gives_the_same_curve_and_a_dead_one_is_replaced(
 
     from railviz.dashboard import periodic
     from railviz.dashboard.session import SessionModel
+    from railviz.errors import UserError
 
     inputs = SessionModel().inputs()
     here = periodic.compute_curve(inputs)
@@ -199,6 +200,18 @@ def test_the_live_curve_process_gives_the_same_curve_and_a_dead_one_is_replaced(
         again = periodic.compute_in_process(inputs)
         assert periodic._PROCESS[0] is not ex
         assert again.rows == here.rows
+        # a curve beyond the limit is stopped with a message (its process ended), the next one computed
+        procs = list(periodic._PROCESS[0]._processes.values())
+        limit, periodic.LIVE_TIMEOUT_S = periodic.LIVE_TIMEOUT_S, 1e-4
+        try:
+            with pytest.raises(UserError, match="took more than"):
+                periodic.compute_in_process({**inputs, "pad_stiffness": inputs["pad_stiffness"] + 1})
+        finally:
+            periodic.LIVE_TIMEOUT_S = limit
+        for p in procs:
+            p.join(10)
+        assert periodic._PROCESS[0] is None and not any(p.is_alive() for p in procs)
+        assert periodic.compute_in_process(inputs).rows == here.rows
     finally:
         if periodic._PROCESS[0] is not None:
             periodic._PROCESS[0].shutdown(wait=True, cancel_futures=True)

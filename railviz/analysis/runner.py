@@ -111,17 +111,23 @@ def _local_pool(pool: str, workers: int, stop):
                                 initargs=(os.getpid(), stop.process)), compute_rows_quiet)
 
 
+def process_context():
+    """The multiprocessing context of railviz's worker processes: forkserver (safe when the caller
+    has threads: the dashboard, a Dask client), spawn where there is none."""
+    import multiprocessing as mp
+
+    return mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
+
+
 class _Stop:
     """The stop flag of one local batch: a threading.Event for threads, a multiprocessing one
     (made only for a process pool) for processes."""
 
     def __init__(self, pool: str):
-        import multiprocessing as mp
-
         self.thread = threading.Event()
         self.context = self.process = None
         if pool == "processes":
-            self.context = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
+            self.context = process_context()
             self.process = self.context.Event()
 
     def set(self) -> None:

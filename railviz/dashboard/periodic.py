@@ -122,6 +122,7 @@ def compute_in_process(inputs: dict) -> PeriodicCurve:
     2.0-2.9 s beside one Python thread (0.24-0.34 s with a 0.2 ms switch interval).  In a process of
     its own the curve shares the cores, not the GIL.  The process ignores Ctrl-C (the server's) and
     dies with the server (:func:`railviz.analysis.runner._worker_init`)."""
+    from concurrent.futures import TimeoutError as FutureTimeout
     from concurrent.futures.process import BrokenProcessPool
 
     for attempt in (0, 1):
@@ -130,24 +131,39 @@ def compute_in_process(inputs: dict) -> PeriodicCurve:
                 _PROCESS[0] = _live_process()
             ex = _PROCESS[0]
         try:
-            return ex.submit(compute_curve, inputs).result()
+            return ex.submit(compute_curve, inputs).result(timeout=LIVE_TIMEOUT_S)
+        except FutureTimeout:
+            _drop(ex, kill=True)
+            raise UserError(f"the periodic curve took more than {LIVE_TIMEOUT_S:g} s and was stopped "
+                            f"(the live curve's limit); the time-domain sweep still runs") from None
         except BrokenProcessPool:
-            with _PROCESS_LOCK:
-                if _PROCESS[0] is ex:
-                    _PROCESS[0] = None
+            _drop(ex)
             if attempt:
                 raise
 
 
+LIVE_TIMEOUT_S = 120.0   # the longest a live curve may take in its process (~0.1 s at the defaults) [s]
+
+
+def _drop(ex, kill: bool = False) -> None:
+    """Forget the live-curve process ``ex`` (the next curve starts a new one); ``kill``: end it too."""
+    with _PROCESS_LOCK:
+        if _PROCESS[0] is ex:
+            _PROCESS[0] = None
+    if kill:
+        for proc in list(getattr(ex, "_processes", {}).values()):
+            proc.kill()
+        ex.shutdown(wait=False, cancel_futures=True)
+
+
 def _live_process():
-    import multiprocessing as mp
     import os
     from concurrent.futures import ProcessPoolExecutor
 
-    from railviz.analysis.runner import _worker_init
+    from railviz.analysis.runner import _worker_init, process_context
 
-    ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
-    return ProcessPoolExecutor(1, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(), None))
+    return ProcessPoolExecutor(1, mp_context=process_context(), initializer=_worker_init,
+                               initargs=(os.getpid(), None))
 
 
 # -- the map of V_c over pad x ballast stiffness ----------------------------------------------------------
