@@ -20,6 +20,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -38,6 +39,28 @@ SHARED = {"receptance_of", "shared_receptances", "dashboard_receptance", "smooth
 def in_worker(config) -> bool:
     """True in a pytest-xdist worker (the suite runs with ``-n 2``, see pyproject.toml)."""
     return hasattr(config, "workerinput")
+
+
+def pytest_xdist_setupnodes(config, specs):
+    """With xdist, in the controller before the workers start (counted in the session's time):
+    every kernel family compiled (or loaded) once, in two processes side by side
+    (tests/kernel_warmup.py), so that the workers, the server and the smoke runs load them from
+    Numba's cache.  On a fresh cache (CI) the two workers
+    otherwise compiled the kernels their first tests needed, often the same ones at the same time
+    (Numba's cache has no lock), and the server and the smoke runs compiled them again; about 100
+    CPU-s of compiling in all, 6 s to load them all when they are cached."""
+    t0 = time.perf_counter()
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    procs = [subprocess.Popen([sys.executable, str(ROOT / "tests" / "kernel_warmup.py"), str(part)], cwd=ROOT,
+                              env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+             for part in (0, 1)]
+    errors = [p.communicate()[1] for p in procs]
+    failed = [err.decode(errors="replace")[-2000:] for err, p in zip(errors, procs) if p.returncode]
+    report = config.pluginmanager.get_plugin("terminalreporter")
+    if report is not None:
+        report.write_line(f"kernels compiled or loaded in {time.perf_counter() - t0:.1f} s before the workers start"
+                          + "".join(f"\n(a kernel warm-up failed; the tests compile what they need)\n{e}"
+                                    for e in failed))
 
 
 def _uses_processes(item) -> bool:
