@@ -501,6 +501,14 @@ def ground_without_response():
             ground.GROUNDS.clear()
 
 
+@pytest.fixture
+def no_ground_response():
+    """For one test that builds pages without checking their ground view: :func:`ground_without_response`
+    (each page's analysis of the default track with its response curve cost 7.5 s at load 3.5)."""
+    with ground_without_response():
+        yield
+
+
 # -- a closed-form stand-in for the simulation runs of a sweep ------------------------------------
 def fake_row(scenario, v):
     """Closed-form 'run': z_sl has a Lorentzian peak at 147.4 km/h on a falling branch."""

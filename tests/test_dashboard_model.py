@@ -247,7 +247,7 @@ def _builds_and_follows_the_model(d, dashboard_receptance):
     assert f"{soft['peak_hz_full']:.1f}" in d.about.table.object
 
 
-def test_each_page_gets_its_own_session_and_remote_pages_a_notice(shared_receptances, monkeypatch):
+def test_each_page_gets_its_own_session_and_remote_pages_a_notice(shared_receptances, monkeypatch, no_ground_response):
     pytest.importorskip("panel")
     import panel as pn
 

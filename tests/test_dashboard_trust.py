@@ -103,7 +103,7 @@ def _sweep(tag: float, aliased=()):
                        aliased_speeds_kmh=list(aliased), warnings=["corrugation under-resolved"] if aliased else [])
 
 
-def test_a_sweep_is_marked_as_earlier_settings_when_the_track_changes(shared_receptances):
+def test_a_sweep_is_marked_as_earlier_settings_when_the_track_changes(shared_receptances, no_ground_response):
     """After a sweep, changing the pad stiffness: the curves stay but are marked as belonging to the
     earlier settings (named), the prediction is never the new track's, the About table drops V_c."""
     from railviz.dashboard.app import Dashboard
@@ -130,7 +130,7 @@ def test_a_sweep_is_marked_as_earlier_settings_when_the_track_changes(shared_rec
     SWEEPS.clear()
 
 
-def test_the_passage_marks_a_failed_or_pending_run_and_never_shows_zero(shared_receptances):
+def test_the_passage_marks_a_failed_or_pending_run_and_never_shows_zero(shared_receptances, no_ground_response):
     from railviz.dashboard.app import Dashboard
 
     d = Dashboard(model=SessionModel(speed_kmh=FAST))
@@ -170,7 +170,7 @@ def test_progress_only_moves_forward():
     assert job.fraction == pytest.approx(1.0)
 
 
-def test_exports_carry_the_settings_and_are_named_after_them(shared_receptances):
+def test_exports_carry_the_settings_and_are_named_after_them(shared_receptances, no_ground_response):
     from railviz.dashboard.app import Dashboard
 
     d = Dashboard(model=SessionModel(speed_kmh=FAST))
