@@ -323,7 +323,11 @@ def _background(request, tmp_path_factory):
                                 env={"RAILVIZ_SCENARIOS": str(started.scenarios),
                                      # the pages the browser tests open first: ALN668's (a Manchester
                                      # page's run and receptance are computed when a test asks)
-                                     "RAILVIZ_WARM": "aln668"})
+                                     "RAILVIZ_WARM": "aln668",
+                                     # the ground view's response curve on the default page's vehicle
+                                     # alone (the other pages' cost 18 CPU-s; it is checked in process,
+                                     # tests/test_dashboard_periodic.py)
+                                     "RAILVIZ_GROUND_RESPONSE": "aln668"})
     if any(i.get_closest_marker("smoke") for i in items):
         tmp = tmp_path_factory.mktemp("smoke")
         for name, (argv, out) in smoke_commands(tmp).items():

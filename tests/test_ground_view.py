@@ -94,3 +94,29 @@ def test_verdict_without_a_crossing_says_why_and_compares_the_rayleigh_speed():
     assert "206 km/h, is below it" in text and "far above" not in text
     res.sleeper_passing_peak_hz = None                  # ground(..., sleeper_passing=False)
     assert "Rayleigh speed is 206 km/h" in governing(res)
+
+
+def test_a_server_can_leave_the_response_curve_out_for_other_vehicles(monkeypatch):
+    """$RAILVIZ_GROUND_RESPONSE names the vehicle files whose pages get the response curve (the
+    browser tests' server: the default page's alone); another vehicle's page computes none and says
+    it was left out (not that the track is non-periodic)."""
+    from railviz.dashboard import ground
+    from railviz.dashboard.safe import esc
+
+    monkeypatch.delenv("RAILVIZ_GROUND_RESPONSE", raising=False)
+    assert ground.response_wanted("aln668")
+    monkeypatch.setenv("RAILVIZ_GROUND_RESPONSE", "manchester1, hostile")
+    assert ground.response_wanted("hostile") and not ground.response_wanted("aln668")
+    monkeypatch.setenv("RAILVIZ_GROUND_RESPONSE", "none")
+    assert not ground.response_wanted("manchester1")
+    calls = []
+    monkeypatch.setattr(ground, "with_response", lambda res, *a: calls.append(a) or res)
+    try:
+        g = GroundView(model=SessionModel())             # aln668, not named
+        assert calls == [] and g.result.response is None
+        assert g.response_note.object == esc(ground.LEFT_OUT) and not g.response_plot.visible
+        monkeypatch.delenv("RAILVIZ_GROUND_RESPONSE")
+        g.model.pad_stiffness = 150.0                    # unset: every page's analysis asks for the curve
+        assert len(calls) == 1 and g.response_note.object != esc(ground.LEFT_OUT)
+    finally:
+        ground.GROUNDS.clear()

@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+import os
 from concurrent.futures import wait
 
 import pandas as pd
@@ -47,20 +48,37 @@ def with_response(res, scenario, soil):
                                sleeper_passing_range_kmh=sleeper_passing_range(scenario, list(LIVE_SPEEDS)))
 
 
-def ground_job(scenario, soil):
+def response_wanted(vehicle: str) -> bool:
+    """Whether the ground analyses of ``vehicle``'s pages include the response curve:
+    ``$RAILVIZ_GROUND_RESPONSE`` names the vehicle files that get it (separated by commas, or
+    "none"); unset, every vehicle's pages get it.  (The browser tests' server names the default
+    page's vehicle alone: each other page's curve cost the test server about 5 CPU-s.)"""
+    raw = os.environ.get("RAILVIZ_GROUND_RESPONSE")
+    return raw is None or vehicle in {v.strip() for v in raw.split(",")}
+
+
+def ground_job(scenario, soil, response: bool = True):
     """The shared ground analysis of a scenario's track on ``soil`` (a validated Soil): both
-    dispersion curves and, for a periodic track, the response curve on the layered ground."""
+    dispersion curves and, for a periodic track and with ``response``, the response curve on the
+    layered ground."""
     sc = scenario.smooth_rail()
-    key = (sc.digest(), tuple(tuple(sorted(lay.items())) for lay in soil.layers))
+    key = (sc.digest(), tuple(tuple(sorted(lay.items())) for lay in soil.layers), response)
 
     def work(progress):
         after_warmup()
-        return with_response(ground(sc, layers=soil), sc, soil)
+        res = ground(sc, layers=soil)
+        return with_response(res, sc, soil) if response else res
     return GROUNDS.get_or_start(key, work)
 
 
-def response_note(res) -> str:
-    """What the response curve shows, or why there is none (plain text)."""
+LEFT_OUT = "No response curve of the track on this ground: left out on this server (RAILVIZ_GROUND_RESPONSE)."
+
+
+def response_note(res, left_out: bool = False) -> str:
+    """What the response curve shows, or why there is none (plain text; ``left_out``: it was not
+    asked for, :func:`response_wanted`)."""
+    if res.response is None and left_out:
+        return LEFT_OUT
     if res.response is None:
         return ("No response curve of the periodic track on this ground: the track variation makes the track "
                 "non-periodic (the periodic steady state needs a track that repeats every sleeper bay).")
@@ -166,7 +184,7 @@ class GroundView(pn.viewable.Viewer):
                        "not allowed:", problems)
             return
         self._told = set()
-        job = ground_job(sc, soil)
+        job = ground_job(sc, soil, response_wanted(self.model.vehicle))
         self._job, self._job_of = job, self._inputs()
         if job.finished:
             self._show(job)
@@ -224,7 +242,7 @@ class GroundView(pn.viewable.Viewer):
         self.response_plot.visible = res.response is not None
         if res.response is not None and not self.response_box.objects:
             self.response_box.objects = [self.response_plot]
-        self.response_note.object = esc(response_note(res))
+        self.response_note.object = esc(response_note(res, left_out=not response_wanted(self._job_of[0]["vehicle"])))
         s = res.summary()
 
         def kmh(v):
