@@ -41,6 +41,7 @@ def in_worker(config) -> bool:
     return hasattr(config, "workerinput")
 
 
+@pytest.hookimpl(optionalhook=True)              # (an xdist hook: unknown without xdist)
 def pytest_xdist_setupnodes(config, specs):
     """With xdist, in the controller before the workers start (counted in the session's time):
     every kernel family compiled (or loaded) once, in two processes side by side
