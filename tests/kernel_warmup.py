@@ -8,8 +8,8 @@ and the smoke runs compiled them a third time.
 short-line case of the API that reaches those kernels.  Compile CPU-s measured on a fresh cache
 (2-core development machine, 2026-12-20, loaded): the batch kernel 13 (1 lane), 13 (2), 17 (4),
 24 (8), 29 (16); the single-run kernel 12; the periodic, ground, moving-force and banded kernels
-about 15 together; the two halves side by side 49 and 53 CPU-s (84 and 90 s wall at load 4), 5
-and 2 s once cached.
+about 15 together; the two halves side by side 49 and 53 CPU-s (84 and 90 s wall at load 4), 3
+and 2 CPU-s once cached.
 """
 from __future__ import annotations
 
@@ -34,21 +34,22 @@ def pairs() -> None:
 
 
 def periodic() -> None:
-    """The periodic steady state's kernels, on the ground too (and the ground's flexibility)."""
+    """The periodic steady state's kernels and the ground's flexibility (a response curve on a soil
+    then compiles nothing more)."""
     import numpy as np
 
     import railviz
-    from railviz.analysis.ground_response import response_curve
     from railviz.model.bloch import bloch_cell
+    from railviz.periodic.ground import block_point_stiffness, footprint_of
     from railviz_kernels.periodic import bloch_inverse
 
-    railviz.steady_state("aln668", 250.0, **SHORT)
     sc = railviz.load_scenario("aln668")
+    railviz.steady_state(sc, 250.0, **SHORT)
     cell = bloch_cell(sc.track, sc.settings)
     theta, omega = np.zeros(2), np.array([1.0, 2.0])
     bloch_inverse(cell.K0, cell.K1, cell.M0, cell.M1, theta, omega, cell.support(theta, omega)[0],
                   np.empty((cell.n_rail, cell.n_rail, 2), complex))      # (the points next to a rail mode)
-    response_curve("aln668", "stiff", [250.0], refine=False, workers=1, **SHORT)
+    block_point_stiffness("stiff", sc.track["sleeper_spacing"], footprint_of(sc.track), 2 * np.pi * 100.0)
 
 
 def small() -> None:
