@@ -47,6 +47,9 @@ def test_ground_jobs_waiting_for_the_warm_up_do_not_hold_back_its_own_jobs(monke
         except TimeoutError:
             outcome.append("timed out")
 
+    # a warm runtime is a server's: its exit thread would end this process (pytest, or its xdist
+    # worker: "node down") 3 s after a later test sets jobs.STOPPING
+    monkeypatch.setattr(runtime, "exit_when_stopped", lambda: None)
     rt = runtime.start(warm=warm)
     try:
         with ground_without_response():     # checked here: the pool the jobs wait on, not what they compute
@@ -172,6 +175,8 @@ def test_jobs_see_the_interpreter_stopping_before_python_joins_the_pools():
     mine = hooks.index(jobs.STOPPING.set)
     assert mine > hooks.index(concurrent.futures.thread._python_exit)
     assert mine > hooks.index(concurrent.futures.process._python_exit)
+    # no server's exit thread here (it would end the test process 3 s after the set below)
+    assert "railviz-exit" not in [t.name for t in threading.enumerate()]
     jobs.STOPPING.set()
     try:
         with pytest.raises(jobs.ServerStopping):
