@@ -99,6 +99,38 @@ def test_heavier_jobs_let_a_live_curve_finish_first():
     assert LIVE_FIRST_S * 0.9 <= waited < LIVE_FIRST_S + 2.0
 
 
+def test_heavier_jobs_wait_for_the_change_being_handled_and_the_curve_until_the_page_has_it():
+    """A heavier job started by a browser change starts only once the change's handler is done
+    (LiveFirst.gate) and the live curve it asked for has been handed to the page (begin ... end,
+    ``after`` later); an end never called (a session gone) counts at most ``max_s``; a second end
+    counts nothing (no live curve left pending for ever, which would make every later run pause)."""
+    import threading
+    import time
+
+    from railviz.dashboard.jobs import LiveFirst
+
+    gate, order = LiveFirst(), []
+    heavy = threading.Thread(target=gate.after_live(lambda: order.append("heavy")))
+    with gate.gate():
+        heavy.start()                                  # submitted by the handler
+        time.sleep(0.05)
+        order.append("handled")
+        end = gate.begin(max_s=5.0)                    # the curve it asked for
+    time.sleep(0.05)
+    order.append("shown")
+    end(after=0.05)
+    end()                                              # a second end: nothing more
+    heavy.join(5)
+    assert order == ["handled", "shown", "heavy"]
+    assert gate.pending == 0
+    lost = gate.begin(max_s=0.1)                       # never ended: released by its time limit
+    assert gate.pending == 1
+    time.sleep(0.3)
+    assert gate.pending == 0
+    lost()
+    assert gate.pending == 0
+
+
 def test_jobs_end_at_their_next_progress_report_once_the_process_is_stopping(monkeypatch):
     """A stopped server (its main thread ended) must not be kept alive by its pools' jobs: progress
     reports and jobs not yet started raise ServerStopping (Python joins the pools' threads at exit)."""
@@ -154,6 +186,32 @@ def test_a_heavier_jobs_run_pauses_between_chunks_while_a_live_curve_is_pending(
     for name in ("contact_force", "sleeper_deflection", "field_w"):
         assert np.array_equal(getattr(ref, name), getattr(got, name)), name
     assert integrate.chunk_steps(1008, 4, 1) > 1               # outside the job: the usual chunks again
+
+
+def test_a_stop_signalled_and_withdrawn_does_not_end_the_process(monkeypatch):
+    """runtime.exit_when_stopped ends the process only if the stop still holds after the grace: a
+    STOPPING set and cleared again (as the test below does) ended the whole pytest process 3 s later
+    with exit code 0 and the tests after it unrun."""
+    import threading
+    import time
+
+    from railviz.dashboard import jobs, runtime
+
+    exits = []
+    monkeypatch.setattr(runtime.os, "_exit", lambda code: exits.append(code))
+    watcher = threading.Thread(target=runtime.exit_when_stopped, args=(0.2, 0.01), daemon=True)
+    watcher.start()
+    jobs.STOPPING.set()
+    time.sleep(0.05)
+    jobs.STOPPING.clear()
+    time.sleep(0.4)
+    assert exits == [] and watcher.is_alive()
+    jobs.STOPPING.set()
+    try:
+        watcher.join(5)
+    finally:
+        jobs.STOPPING.clear()
+    assert exits == [0] and not watcher.is_alive()
 
 
 def test_jobs_see_the_interpreter_stopping_before_python_joins_the_pools():

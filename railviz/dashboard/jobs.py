@@ -12,6 +12,7 @@ import concurrent.futures.thread  # noqa: F401
 import threading
 import time
 from concurrent.futures import Executor, Future
+from contextlib import contextmanager
 
 from cachetools import LRUCache
 
@@ -79,6 +80,7 @@ class Job:
 LIVE_FIRST_S = 0.4   # the longest a heavier job waits for the live periodic curves (at its start, and each pause)
 BURST_S = 0.03       # a heavier job started by the same change as a live curve waits this long for it
 YIELD_CHUNK_S = 0.04  # a time-domain run in a heavier job pauses for pending live curves this often [s]
+HANDOVER_GRACE_S = 0.1  # a live curve counts as pending this long after its hand-over (the browser draws it)
 
 
 class LiveFirst:
@@ -90,7 +92,16 @@ class LiveFirst:
     :data:`LIVE_FIRST_S` in all.  A time-domain run already going when a curve is asked for (the
     previous change's passage run) pauses between chunks of :data:`YIELD_CHUNK_S` of kernel work
     while a curve is pending, at most LIVE_FIRST_S each time
-    (:func:`railviz.engine.integrate.yielding`)."""
+    (:func:`railviz.engine.integrate.yielding`).
+
+    A curve is pending from the start of the browser change that asks for it (:meth:`gate`, held
+    by the change's handler) until the page has it (:meth:`begin`: its hand-over to the session,
+    and :data:`HANDOVER_GRACE_S` more for the browser to draw it), not only while it is computed.
+    Measured (benchmarks/periodic_latency.py with a sampler of the server's threads): jobs of
+    the same change that started while the handler still ran (a receptance's modes, the ground's
+    dispersion, a run's assembly: Python holding the GIL) made each of the handler's GIL-releasing
+    system calls (Panel's theme resolves stylesheet paths: ~16 ``getcwd``/``stat`` a change) wait
+    for a switch interval, 13 ms apiece: 0.2 s of a 0.35 s handler, in front of the curve."""
 
     def __init__(self):
         self._pending = 0
@@ -109,6 +120,57 @@ class LiveFirst:
                     self._pending -= 1
                     self._cv.notify_all()
         return run
+
+    def _end_one(self) -> None:
+        with self._cv:
+            self._pending -= 1
+            self._cv.notify_all()
+
+    @contextmanager
+    def gate(self):
+        """While inside: count as a pending live curve (a browser change being handled)."""
+        with self._cv:
+            self._pending += 1
+        try:
+            yield
+        finally:
+            self._end_one()
+
+    def begin(self, max_s: float = LIVE_FIRST_S):
+        """Count a live curve from now until the returned ``end(after=0.0)`` is called (the page
+        has it; ``after`` [s] later), or ``max_s`` [s] at most (a session gone meanwhile never
+        calls it).  Only the first end counts."""
+        with self._cv:
+            self._pending += 1
+        lock = threading.Lock()
+        state = {"ended": False, "timer": None}
+
+        def finish():
+            with lock:
+                if state["ended"]:
+                    return
+                state["ended"] = True
+                state["timer"].cancel()
+            self._end_one()
+
+        def end(after: float = 0.0):
+            if after <= 0.0:
+                finish()
+                return
+            with lock:
+                if state["ended"]:
+                    return
+                state["timer"].cancel()
+                state["timer"] = _timer(after, finish)
+
+        with lock:
+            state["timer"] = _timer(max_s, finish)
+        return end
+
+    @property
+    def pending(self) -> int:
+        """How many live curves (and browser changes) are pending now."""
+        return self._pending
 
     def wait_idle(self, timeout: float = LIVE_FIRST_S) -> None:
         """Wait until no live curve is pending or running (at most ``timeout`` [s])."""
@@ -132,6 +194,14 @@ class LiveFirst:
         check_running()
         if self._pending:
             self.wait_idle()
+
+
+def _timer(delay: float, fn) -> threading.Timer:
+    """``fn()`` on a daemon thread ``delay`` [s] from now (cancellable)."""
+    t = threading.Timer(delay, fn)
+    t.daemon = True
+    t.start()
+    return t
 
 
 LIVE = LiveFirst()

@@ -21,6 +21,7 @@ from concurrent.futures import wait
 import panel as pn
 import param
 
+from railviz.dashboard.jobs import HANDOVER_GRACE_S, LIVE
 from railviz.dashboard.periodic import (
     MAP_N,
     NOT_MAP,
@@ -109,7 +110,15 @@ class PeriodicView(pn.viewable.Viewer):
         for line in self.lines.values():
             line.set_dimmed(True)
         if in_server():
-            show = on_session(self._show)
+            # pending for the heavier jobs until the page has it, not only while it is computed
+            end = LIVE.begin()
+
+            def shown(j):
+                try:
+                    self._show(j)
+                finally:
+                    end(HANDOVER_GRACE_S)
+            show = on_session(shown)
             job.future.add_done_callback(lambda _f, j=job: show(j))
         else:
             wait([job.future])

@@ -23,6 +23,7 @@ import panel as pn
 from panel.io.document import hold
 from panel.io.state import set_curdoc
 
+from railviz.dashboard.jobs import LIVE
 from railviz.dashboard.safe import esc_html
 
 WORKERS = max(2, min(4, os.cpu_count() or 2))
@@ -103,10 +104,15 @@ def exit_when_stopped(grace_s: float = STOP_GRACE_S, poll_s: float = 0.2) -> Non
     from railviz.dashboard.jobs import STOPPING
 
     main = threading.main_thread()
-    while main.is_alive() and not STOPPING.wait(poll_s):
-        pass
-    time.sleep(grace_s)
-    os._exit(0)
+    while True:
+        while main.is_alive() and not STOPPING.wait(poll_s):
+            pass
+        time.sleep(grace_s)
+        # still stopping: a stop is for good (a test that sets and clears STOPPING is no stop; the
+        # process that ran it exited silently 3 s later, with the tests after it unrun)
+        if STOPPING.is_set() or not main.is_alive():
+            os._exit(0)
+            return
 
 
 def keep_built_objects() -> None:
@@ -180,7 +186,7 @@ class _Held:
 
     def _change_event(self, doc) -> None:
         t0 = time.perf_counter()
-        with hold(doc):
+        with LIVE.gate(), hold(doc):      # the jobs it starts wait until it is handled (LiveFirst)
             super()._change_event(doc)
         if TIMING:
             LOG.warning("railviz-timing browser change of %s held the event loop %.3f s (at=%.3f)",
@@ -197,7 +203,7 @@ def in_one_patch(fn):
     """``fn()`` (a button's callback; its event is not passed) under one document hold: every change it
     makes goes to the browser as one patch, and it is safe outside the document lock (:class:`_Held`)."""
     def run(*_):
-        with hold():
+        with LIVE.gate(), hold():
             fn()
     return run
 
