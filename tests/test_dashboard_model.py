@@ -230,7 +230,14 @@ def _builds_and_follows_the_model(d, dashboard_receptance):
     assert d.passage.zsl.value == f"{res.z_sl * 1e3:.3f} mm"
     src = d.passage.figure.force_src[2].data
     assert max(src["y"]) == pytest.approx(res.contact_force[:, 2].max() / 1e3)
+    calls = []                               # the live curve is asked for before the other views react
+    watchers = d.model.param.watchers["pad_stiffness"]["value"]
+    d.model.param.watchers["pad_stiffness"]["value"] = [
+        w._replace(fn=lambda *a, f=w.fn, **k: (calls.append(f.__qualname__), f(*a, **k))[1]) for w in watchers]
     d.model.pad_stiffness = 100.0            # no server: runs synchronously
+    d.model.param.watchers["pad_stiffness"]["value"] = watchers
+    views = [c for c in calls if "<locals>" not in c]          # Panel's model -> widget link aside
+    assert views[0] == "PeriodicView._request" and len(views) >= 6, calls
     assert d.model.result is not res and d.passage.delta.value == f"{d.model.result.delta_dyn:.3f}"
     good = d.model.result
     dt_input = d.controls.widgets["dt"]

@@ -26,7 +26,17 @@ from railviz.dashboard import runtime
 from railviz.dashboard.jobs import JobRegistry
 from railviz.dashboard.periodic_view import PeriodicView
 from railviz.dashboard.receptance import RECEPTANCES, prediction_for, receptance_key
-from railviz.dashboard.runtime import HIDDEN, dimmed, held, in_one_patch, in_server, notify, on_session, show
+from railviz.dashboard.runtime import (
+    AFTER_LIVE_CURVE,
+    HIDDEN,
+    dimmed,
+    held,
+    in_one_patch,
+    in_server,
+    notify,
+    on_session,
+    show,
+)
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, describe_changes, error_message
 from railviz.figures.sweep import PREDICTION_COLOR, SweepFigure, SweepPrediction
@@ -136,7 +146,7 @@ class CriticalSpeedView(pn.viewable.Viewer):
         self._bar = 0.0
         self.periodic.param.watch(self._periodic_drawn, ["curve"])
         m.param.watch(self._on_speed, ["speed_kmh"])
-        m.param.watch(self._on_settings, [*DEPENDS, *SWEEP_VIEW])
+        m.param.watch(self._on_settings, [*DEPENDS, *SWEEP_VIEW], precedence=AFTER_LIVE_CURVE)
         self._on_speed()
         self._on_settings()
 

@@ -19,7 +19,17 @@ from railviz.config.ground import SoilLayer, available_soils, check_number, load
 from railviz.dashboard import runtime
 from railviz.dashboard.jobs import JobRegistry
 from railviz.dashboard.periodic import LIVE_SPEEDS
-from railviz.dashboard.runtime import HIDDEN, after_warmup, dimmed, held, in_server, notify, on_session, show
+from railviz.dashboard.runtime import (
+    AFTER_LIVE_CURVE,
+    HIDDEN,
+    after_warmup,
+    dimmed,
+    held,
+    in_server,
+    notify,
+    on_session,
+    show,
+)
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, describe_changes, error_message
 from railviz.errors import UserError
@@ -117,7 +127,7 @@ class GroundView(pn.viewable.Viewer):
         self._told: set = set()             # the table's problems notified already
         self.param.watch(self._preset, ["soil"])
         self.layers_w.param.watch(self._request, ["value"])
-        self.model.param.watch(self._request, list(GROUND_INPUTS))
+        self.model.param.watch(self._request, list(GROUND_INPUTS), precedence=AFTER_LIVE_CURVE)
         self.param.watch(self._verdict, ["sweep_kmh"])
         self._request()
 

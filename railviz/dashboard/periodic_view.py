@@ -33,7 +33,7 @@ from railviz.dashboard.periodic import (
     own_point,
 )
 from railviz.dashboard.receptance import RECEPTANCES, prediction_for, receptance_key
-from railviz.dashboard.runtime import dimmed, in_one_patch, in_server, on_session
+from railviz.dashboard.runtime import AFTER_LIVE_CURVE, dimmed, in_one_patch, in_server, on_session
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, error_message
 from railviz.figures.sweep import PERIODIC_COLOR, SecondMethod
@@ -86,9 +86,11 @@ class PeriodicView(pn.viewable.Viewer):
         self.map_stale = False
         self._job = self._map_job = self._map_poll = None
         self._snap = None
+        # before the other views' watchers (AFTER_LIVE_CURVE): the curve is computed (in its process) while
+        # they handle the change on the event loop
         self.model.param.watch(self._request, CURVE_INPUTS)
-        self.model.param.watch(self._map_inputs_changed, MAP_INPUTS)
-        self.model.param.watch(self._move_marker, ["pad_stiffness", "ballast_stiffness"])
+        self.model.param.watch(self._map_inputs_changed, MAP_INPUTS, precedence=AFTER_LIVE_CURVE)
+        self.model.param.watch(self._move_marker, ["pad_stiffness", "ballast_stiffness"], precedence=AFTER_LIVE_CURVE)
         self._request()
         self._map_inputs_changed()
 

@@ -29,6 +29,10 @@ from railviz.dashboard.safe import esc_html
 WORKERS = max(2, min(4, os.cpu_count() or 2))
 TIMING = os.environ.get("RAILVIZ_TIMING") == "1"   # log how long each browser change holds the event loop
 LOG = logging.getLogger("railviz.dashboard")
+# the precedence of the views' watchers of the session's model: after the live periodic curve's
+# request (precedence 0; param runs the lower first), so that the curve is computed in its process
+# while they handle a change on the event loop (0.05-0.3 s of it)
+AFTER_LIVE_CURVE = 1
 
 
 @dataclass

@@ -10,6 +10,7 @@ from __future__ import annotations
 import panel as pn
 import param
 
+from railviz.dashboard.runtime import AFTER_LIVE_CURVE
 from railviz.dashboard.session import SessionModel
 from railviz.figures.schematic import SchematicFigure, SchematicGeometry
 
@@ -29,7 +30,7 @@ class SchematicView(pn.viewable.Viewer):
         self._drawn = self._key()
         self.figure = SchematicFigure(self._geometry())
         self.pane = pn.pane.Bokeh(self.figure.figure, sizing_mode="stretch_width")
-        self.model.param.watch(self._redraw, DRAWN)
+        self.model.param.watch(self._redraw, DRAWN, precedence=AFTER_LIVE_CURVE)
 
     def _key(self) -> tuple:
         uniform = self.model.track_variation == "uniform"
