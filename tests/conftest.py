@@ -471,7 +471,7 @@ def ground_without_response():
     from railviz.dashboard import ground
 
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(ground, "with_response", lambda res, scenario, soil: res)
+        mp.setattr(ground, "with_response", lambda res, scenario, soil, progress=None: res)
         try:
             yield
         finally:

@@ -188,6 +188,39 @@ def test_a_heavier_jobs_run_pauses_between_chunks_while_a_live_curve_is_pending(
     assert integrate.chunk_steps(1008, 4, 1) > 1               # outside the job: the usual chunks again
 
 
+def test_a_heavier_jobs_progress_reports_wait_for_a_pending_live_curve():
+    """A heavier job's progress report (a registry with live=False: sweeps, maps, the ground view's
+    response curve, which reports every speed) waits while a live curve is pending; a live curve's
+    own job and a plain registry's do not."""
+    import threading
+    import time
+    from concurrent.futures import ThreadPoolExecutor
+
+    from railviz.dashboard.jobs import LIVE, JobRegistry
+
+    reported, release = [], threading.Event()
+
+    def work(progress):
+        release.wait(5)
+        progress(1, 2)
+        reported.append(time.perf_counter())
+        return "done"
+    with ThreadPoolExecutor(3) as ex:
+        heavy, plain = JobRegistry(ex, live=False), JobRegistry(ex)
+        assert heavy.get_or_start("k", lambda p: None).yields and not plain.get_or_start("k", lambda p: None).yields
+        job = heavy.get_or_start("w", work)
+        time.sleep(0.1)                               # past its start (BURST_S, no curve pending)
+        end = LIVE.begin(max_s=5.0)
+        t0 = time.perf_counter()
+        release.set()
+        time.sleep(0.2)
+        assert reported == []                         # its report waits for the curve
+        end()
+        assert job.future.result(5) == "done"
+    assert reported[0] - t0 >= 0.2
+    assert LIVE.pending == 0
+
+
 def test_a_stop_signalled_and_withdrawn_does_not_end_the_process(monkeypatch):
     """runtime.exit_when_stopped ends the process only if the stop still holds after the grace: a
     STOPPING set and cleared again (as the test below does) ended the whole pytest process 3 s later

@@ -43,16 +43,18 @@ GROUND_INPUTS = ("vehicle", "pad_stiffness", "ballast_stiffness", "cars", "track
 RESPONSE_REFINE_KMH = 2.0      # the response curve's refinement step around its two largest peaks
 
 
-def with_response(res, scenario, soil):
+def with_response(res, scenario, soil, progress=None):
     """``res`` (a GroundResult) with the response curve of the periodic track on ``soil`` at the live
     speeds (:data:`railviz.dashboard.periodic.LIVE_SPEEDS`, refined around the two largest peaks) and
-    the sleeper-passing resonance's speed range; unchanged for a track that does not repeat every bay."""
+    the sleeper-passing resonance's speed range; unchanged for a track that does not repeat every bay.
+    ``progress(done, total)`` is called after each speed of the curve."""
     from railviz.analysis.ground_response import response_curve, sleeper_passing_range
     from railviz.periodic.solve import nonuniform_track
 
     if nonuniform_track(scenario):
         return res
-    curve = response_curve(scenario, soil, list(LIVE_SPEEDS), refine=RESPONSE_REFINE_KMH, workers=2)
+    curve = response_curve(scenario, soil, list(LIVE_SPEEDS), refine=RESPONSE_REFINE_KMH, workers=2,
+                           progress=progress)
     return dataclasses.replace(res, response=curve,
                                sleeper_passing_range_kmh=sleeper_passing_range(scenario, list(LIVE_SPEEDS)))
 
@@ -65,7 +67,7 @@ def ground_job(scenario, soil):
 
     def work(progress):
         after_warmup()
-        return with_response(ground(sc, layers=soil), sc, soil)
+        return with_response(ground(sc, layers=soil), sc, soil, progress)    # it pauses for live curves
     return GROUNDS.get_or_start(key, work)
 
 

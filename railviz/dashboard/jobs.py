@@ -41,8 +41,9 @@ def check_running() -> None:
 class Job:
     """One shared computation: ``future``, ``done``/``total`` progress, ``result`` or ``error``."""
 
-    def __init__(self, key):
+    def __init__(self, key, yields: bool = False):
         self.key = key
+        self.yields = yields     # a heavier job: its progress reports wait for pending live curves
         self.done, self.total = 0, 0
         self._fraction = 0.0
         self.future: Future | None = None
@@ -50,8 +51,13 @@ class Job:
     def progress(self, done: int, total: int) -> None:
         """Record progress; the fraction shown never goes back (a sweep adds refinement runs to
         its total when the coarse runs are done: the bar then waits instead of jumping back).
-        Raises :class:`ServerStopping` when the process is shutting down (:func:`check_running`)."""
+        Raises :class:`ServerStopping` when the process is shutting down (:func:`check_running`).
+        A heavier job's report (``yields``) waits while a live curve is pending (at most
+        LIVE_FIRST_S): the ground view's periodic response curve, for one, reports every speed,
+        and its two threads of steady states took both cores from the live curve."""
         check_running()
+        if self.yields:
+            LIVE.checkpoint()
         self.done, self.total = int(done), int(total)
         if self.total:
             self._fraction = max(self._fraction, min(1.0, self.done / self.total))
@@ -195,6 +201,11 @@ class LiveFirst:
         if self._pending:
             self.wait_idle()
 
+    def checkpoint(self) -> None:
+        """(In a heavier job, between its steps.)  Wait while a live curve is pending (at most
+        LIVE_FIRST_S)."""
+        self._pause()
+
 
 def _timer(delay: float, fn) -> threading.Timer:
     """``fn()`` on a daemon thread ``delay`` [s] from now (cancellable)."""
@@ -219,6 +230,7 @@ class JobRegistry:
         self._executor = executor
         # see LiveFirst: True, the live curves; False, jobs that let them go first; None, neither
         self._wrap = {True: LIVE.submitted, False: LIVE.after_live, None: lambda fn: fn}[live]
+        self._yields = live is False
         self._jobs = LRUCache(maxsize=size)
         self._pinned: dict = {}          # the warm-up's jobs: never evicted
         self._lock = threading.Lock()
@@ -240,7 +252,7 @@ class JobRegistry:
                 if pin:
                     self._pinned[key] = job
                 return job
-            job = Job(key)
+            job = Job(key, yields=self._yields)
             # submitted before the job is visible: another thread never sees a job without a future
             job.future = self._submit(fn, job.progress)
             (self._pinned if pin else self._jobs)[key] = job
