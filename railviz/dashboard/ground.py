@@ -20,7 +20,17 @@ from railviz.config.ground import SoilLayer, available_soils, check_number, load
 from railviz.dashboard import runtime
 from railviz.dashboard.jobs import JobRegistry
 from railviz.dashboard.periodic import LIVE_SPEEDS
-from railviz.dashboard.runtime import HIDDEN, after_warmup, dimmed, held, in_server, notify, on_session, show
+from railviz.dashboard.runtime import (
+    AFTER_LIVE_CURVE,
+    HIDDEN,
+    after_warmup,
+    dimmed,
+    held,
+    in_server,
+    notify,
+    on_session,
+    show,
+)
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, describe_changes, error_message
 from railviz.errors import UserError
@@ -34,16 +44,18 @@ GROUND_INPUTS = ("vehicle", "pad_stiffness", "ballast_stiffness", "cars", "track
 RESPONSE_REFINE_KMH = 2.0      # the response curve's refinement step around its two largest peaks
 
 
-def with_response(res, scenario, soil):
+def with_response(res, scenario, soil, progress=None):
     """``res`` (a GroundResult) with the response curve of the periodic track on ``soil`` at the live
     speeds (:data:`railviz.dashboard.periodic.LIVE_SPEEDS`, refined around the two largest peaks) and
-    the sleeper-passing resonance's speed range; unchanged for a track that does not repeat every bay."""
+    the sleeper-passing resonance's speed range; unchanged for a track that does not repeat every bay.
+    ``progress(done, total)`` is called after each speed of the curve."""
     from railviz.analysis.ground_response import response_curve, sleeper_passing_range
     from railviz.periodic.solve import nonuniform_track
 
     if nonuniform_track(scenario):
         return res
-    curve = response_curve(scenario, soil, list(LIVE_SPEEDS), refine=RESPONSE_REFINE_KMH, workers=2)
+    curve = response_curve(scenario, soil, list(LIVE_SPEEDS), refine=RESPONSE_REFINE_KMH, workers=2,
+                           progress=progress)
     return dataclasses.replace(res, response=curve,
                                sleeper_passing_range_kmh=sleeper_passing_range(scenario, list(LIVE_SPEEDS)))
 
@@ -67,7 +79,7 @@ def ground_job(scenario, soil, response: bool = True):
     def work(progress):
         after_warmup()
         res = ground(sc, layers=soil)
-        return with_response(res, sc, soil) if response else res
+        return with_response(res, sc, soil, progress) if response else res    # it pauses for live curves
     return GROUNDS.get_or_start(key, work)
 
 
@@ -135,7 +147,7 @@ class GroundView(pn.viewable.Viewer):
         self._told: set = set()             # the table's problems notified already
         self.param.watch(self._preset, ["soil"])
         self.layers_w.param.watch(self._request, ["value"])
-        self.model.param.watch(self._request, list(GROUND_INPUTS))
+        self.model.param.watch(self._request, list(GROUND_INPUTS), precedence=AFTER_LIVE_CURVE)
         self.param.watch(self._verdict, ["sweep_kmh"])
         self._request()
 

@@ -12,6 +12,7 @@ import concurrent.futures.thread  # noqa: F401
 import threading
 import time
 from concurrent.futures import Executor, Future
+from contextlib import contextmanager
 
 from cachetools import LRUCache
 
@@ -40,8 +41,9 @@ def check_running() -> None:
 class Job:
     """One shared computation: ``future``, ``done``/``total`` progress, ``result`` or ``error``."""
 
-    def __init__(self, key):
+    def __init__(self, key, yields: bool = False):
         self.key = key
+        self.yields = yields     # a heavier job: its progress reports wait for pending live curves
         self.done, self.total = 0, 0
         self._fraction = 0.0
         self.future: Future | None = None
@@ -49,8 +51,13 @@ class Job:
     def progress(self, done: int, total: int) -> None:
         """Record progress; the fraction shown never goes back (a sweep adds refinement runs to
         its total when the coarse runs are done: the bar then waits instead of jumping back).
-        Raises :class:`ServerStopping` when the process is shutting down (:func:`check_running`)."""
+        Raises :class:`ServerStopping` when the process is shutting down (:func:`check_running`).
+        A heavier job's report (``yields``) waits while a live curve is pending (at most
+        LIVE_FIRST_S): the ground view's periodic response curve, for one, reports every speed,
+        and its two threads of steady states took both cores from the live curve."""
         check_running()
+        if self.yields:
+            LIVE.checkpoint()
         self.done, self.total = int(done), int(total)
         if self.total:
             self._fraction = max(self._fraction, min(1.0, self.done / self.total))
@@ -79,6 +86,7 @@ class Job:
 LIVE_FIRST_S = 0.4   # the longest a heavier job waits for the live periodic curves (at its start, and each pause)
 BURST_S = 0.03       # a heavier job started by the same change as a live curve waits this long for it
 YIELD_CHUNK_S = 0.04  # a time-domain run in a heavier job pauses for pending live curves this often [s]
+HANDOVER_GRACE_S = 0.1  # a live curve counts as pending this long after its hand-over (the browser draws it)
 
 
 class LiveFirst:
@@ -90,7 +98,16 @@ class LiveFirst:
     :data:`LIVE_FIRST_S` in all.  A time-domain run already going when a curve is asked for (the
     previous change's passage run) pauses between chunks of :data:`YIELD_CHUNK_S` of kernel work
     while a curve is pending, at most LIVE_FIRST_S each time
-    (:func:`railviz.engine.integrate.yielding`)."""
+    (:func:`railviz.engine.integrate.yielding`).
+
+    A curve is pending from the start of the browser change that asks for it (:meth:`gate`, held
+    by the change's handler) until the page has it (:meth:`begin`: its hand-over to the session,
+    and :data:`HANDOVER_GRACE_S` more for the browser to draw it), not only while it is computed.
+    Measured (benchmarks/periodic_latency.py with a sampler of the server's threads): jobs of
+    the same change that started while the handler still ran (a receptance's modes, the ground's
+    dispersion, a run's assembly: Python holding the GIL) made each of the handler's GIL-releasing
+    system calls (Panel's theme resolves stylesheet paths: ~16 ``getcwd``/``stat`` a change) wait
+    for a switch interval, 13 ms apiece: 0.2 s of a 0.35 s handler, in front of the curve."""
 
     def __init__(self):
         self._pending = 0
@@ -109,6 +126,57 @@ class LiveFirst:
                     self._pending -= 1
                     self._cv.notify_all()
         return run
+
+    def _end_one(self) -> None:
+        with self._cv:
+            self._pending -= 1
+            self._cv.notify_all()
+
+    @contextmanager
+    def gate(self):
+        """While inside: count as a pending live curve (a browser change being handled)."""
+        with self._cv:
+            self._pending += 1
+        try:
+            yield
+        finally:
+            self._end_one()
+
+    def begin(self, max_s: float = LIVE_FIRST_S):
+        """Count a live curve from now until the returned ``end(after=0.0)`` is called (the page
+        has it; ``after`` [s] later), or ``max_s`` [s] at most (a session gone meanwhile never
+        calls it).  Only the first end counts."""
+        with self._cv:
+            self._pending += 1
+        lock = threading.Lock()
+        state = {"ended": False, "timer": None}
+
+        def finish():
+            with lock:
+                if state["ended"]:
+                    return
+                state["ended"] = True
+                state["timer"].cancel()
+            self._end_one()
+
+        def end(after: float = 0.0):
+            if after <= 0.0:
+                finish()
+                return
+            with lock:
+                if state["ended"]:
+                    return
+                state["timer"].cancel()
+                state["timer"] = _timer(after, finish)
+
+        with lock:
+            state["timer"] = _timer(max_s, finish)
+        return end
+
+    @property
+    def pending(self) -> int:
+        """How many live curves (and browser changes) are pending now."""
+        return self._pending
 
     def wait_idle(self, timeout: float = LIVE_FIRST_S) -> None:
         """Wait until no live curve is pending or running (at most ``timeout`` [s])."""
@@ -133,6 +201,19 @@ class LiveFirst:
         if self._pending:
             self.wait_idle()
 
+    def checkpoint(self) -> None:
+        """(In a heavier job, between its steps.)  Wait while a live curve is pending (at most
+        LIVE_FIRST_S)."""
+        self._pause()
+
+
+def _timer(delay: float, fn) -> threading.Timer:
+    """``fn()`` on a daemon thread ``delay`` [s] from now (cancellable)."""
+    t = threading.Timer(delay, fn)
+    t.daemon = True
+    t.start()
+    return t
+
 
 LIVE = LiveFirst()
 
@@ -149,6 +230,7 @@ class JobRegistry:
         self._executor = executor
         # see LiveFirst: True, the live curves; False, jobs that let them go first; None, neither
         self._wrap = {True: LIVE.submitted, False: LIVE.after_live, None: lambda fn: fn}[live]
+        self._yields = live is False
         self._jobs = LRUCache(maxsize=size)
         self._pinned: dict = {}          # the warm-up's jobs: never evicted
         self._lock = threading.Lock()
@@ -170,7 +252,7 @@ class JobRegistry:
                 if pin:
                     self._pinned[key] = job
                 return job
-            job = Job(key)
+            job = Job(key, yields=self._yields)
             # submitted before the job is visible: another thread never sees a job without a future
             job.future = self._submit(fn, job.progress)
             (self._pinned if pin else self._jobs)[key] = job

@@ -21,6 +21,7 @@ from concurrent.futures import wait
 import panel as pn
 import param
 
+from railviz.dashboard.jobs import HANDOVER_GRACE_S, LIVE
 from railviz.dashboard.periodic import (
     MAP_N,
     NOT_MAP,
@@ -32,7 +33,7 @@ from railviz.dashboard.periodic import (
     own_point,
 )
 from railviz.dashboard.receptance import RECEPTANCES, prediction_for, receptance_key
-from railviz.dashboard.runtime import dimmed, in_one_patch, in_server, on_session
+from railviz.dashboard.runtime import AFTER_LIVE_CURVE, dimmed, in_one_patch, in_server, on_session
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, error_message
 from railviz.figures.sweep import PERIODIC_COLOR, SecondMethod
@@ -85,9 +86,11 @@ class PeriodicView(pn.viewable.Viewer):
         self.map_stale = False
         self._job = self._map_job = self._map_poll = None
         self._snap = None
+        # before the other views' watchers (AFTER_LIVE_CURVE): the curve is computed (in its process) while
+        # they handle the change on the event loop
         self.model.param.watch(self._request, CURVE_INPUTS)
-        self.model.param.watch(self._map_inputs_changed, MAP_INPUTS)
-        self.model.param.watch(self._move_marker, ["pad_stiffness", "ballast_stiffness"])
+        self.model.param.watch(self._map_inputs_changed, MAP_INPUTS, precedence=AFTER_LIVE_CURVE)
+        self.model.param.watch(self._move_marker, ["pad_stiffness", "ballast_stiffness"], precedence=AFTER_LIVE_CURVE)
         self._request()
         self._map_inputs_changed()
 
@@ -109,7 +112,15 @@ class PeriodicView(pn.viewable.Viewer):
         for line in self.lines.values():
             line.set_dimmed(True)
         if in_server():
-            show = on_session(self._show)
+            # pending for the heavier jobs until the page has it, not only while it is computed
+            end = LIVE.begin()
+
+            def shown(j):
+                try:
+                    self._show(j)
+                finally:
+                    end(HANDOVER_GRACE_S)
+            show = on_session(shown)
             job.future.add_done_callback(lambda _f, j=job: show(j))
         else:
             wait([job.future])
