@@ -21,9 +21,12 @@ next to each other, so each index and matrix value loaded serves W problems and 
 
 The problems form a queue: a lane whose problem has run its steps (or stopped: NON_FINITE,
 RUNAWAY, CONTACT_FAILED) takes the next one, so runs of different lengths keep the lanes busy;
-an idle lane is held at zero.  A call makes a bounded number of steps and the lanes' state
-(:class:`kernels.batch_structs.LaneState`) carries the batch to the next call, so that the
-caller returns to Python (and its signal handlers) every fraction of a second.  Records of
+an idle lane is held at zero.  The caller may hold problems back (``queue[1]``: those before it
+are ready): a lane that would take a problem not ready makes the call return at once, before
+its step, for the caller to make room for the problem's records and raise ``queue[1]``.  A
+call makes a bounded number of steps and the lanes' state (:class:`kernels.batch_structs.
+LaneState`) carries the batch to the next call, so that the caller returns to Python (and its
+signal handlers) every fraction of a second.  Records of
 problem b go to its own rows of flat arrays (:class:`kernels.batch_structs.BatchRecords`).
 :data:`KERNELS` holds one compiled kernel per lane width in :data:`LANE_WIDTHS`.
 """
@@ -76,9 +79,8 @@ def record_lane(start, frame_start, rec_dof, field_dof, field_every, q, step, fo
         rec_out[row, k] = u[rec_dof[k], lane]
     if step % field_every == 0:
         frame = frame_start[q] + step // field_every
-        if frame < frame_start[q + 1]:
-            for k in range(field_dof.shape[0]):
-                field_out[frame, k] = u[field_dof[k], lane]
+        for k in range(field_dof.shape[0]):
+            field_out[frame, k] = u[field_dof[k], lane]
     if bad:
         status[q] = NON_FINITE
 
@@ -223,7 +225,8 @@ def make_kernel(W: int):
         """Integrate problems b = 0 .. B-1 (in that order, W at a time) for motion.n_steps[b] steps
         each from row b of ``state`` (overwritten with its final state); writes ``records``
         (status and reached start as zeros).  A call makes at most ``max_steps`` steps of the lanes
-        and returns whether there is more to do; the next call resumes from ``lanes`` (the results
+        and returns whether there is more to do (True also when a lane waits for a problem not
+        ready: lanes.queue[1]); the next call resumes from ``lanes`` (the results
         are those of one call, to the last bit).  Arguments: BatchTrack, RailElements, Vehicle,
         Motion, ExternalLoad, State, BatchRecords, Supports, LaneState (:mod:`kernels.structs`,
         :mod:`kernels.batch_structs`)."""
@@ -269,12 +272,13 @@ def make_kernel(W: int):
         todo, iters = np.zeros(W, np.int64), np.zeros(W, np.int64)
         work_J, work_r, work_dF = np.empty((nc, nc)), np.empty(nc), np.empty(nc)   # W = 1: solve_contact's
         y1f, y2f, xf = y1.reshape(n * W), y2.reshape(n * W), x.reshape(n * W)
-        nxt = queue[0]
+        nxt, ready = queue[0], min(queue[1], B)
         for _ in range(max_steps):
             # --- idle lanes take the next problems: their state and predictor
             active = 0
+            waiting = False
             for ln in range(W):
-                while prob[ln] < 0 and nxt < B:
+                while prob[ln] < 0 and nxt < ready:
                     q = nxt
                     nxt += 1
                     if n_steps[q] <= 0:
@@ -295,9 +299,11 @@ def make_kernel(W: int):
                         elem[ln, i] = locate(wheel_x0[i], x0, 0)
                 if prob[ln] >= 0:
                     active += 1
-            if active == 0:
+                elif nxt < B:
+                    waiting = True
+            if waiting or active == 0:     # a lane waits for a problem the caller has not made ready
                 queue[0] = nxt
-                return False
+                return waiting
             any_ext = False
             for ln in range(W):
                 fe[ln] = 0.0

@@ -40,12 +40,14 @@ class BatchTrack(NamedTuple):
 
 
 class BatchRecords(NamedTuple):
-    """What the batch kernel writes.  Problem b's histories are rows start[b] .. start[b+1]-1 of
-    rec, force, compression and vehicle (row start[b] + k: its step k; row start[b] is left as the
-    caller set it), its field frames rows frame_start[b] .. frame_start[b+1]-1 of field."""
+    """What the batch kernel writes.  Problem b's histories are rows start[b] .. start[b] + n_steps[b]
+    of rec, force, compression and vehicle (row start[b] + k: its step k; row start[b] is left as
+    the caller set it), its field frames rows frame_start[b] .. frame_start[b] + n_steps[b] //
+    field_every of field.  The offsets of a problem are read when it starts: a caller may place a
+    later problem in the rows of one that has ended (:class:`railviz.engine.batch.LaneBatch`)."""
 
-    start: np.ndarray        # (B+1,) int64
-    frame_start: np.ndarray  # (B+1,) int64
+    start: np.ndarray        # (B+1,) int64 (entry B unused)
+    frame_start: np.ndarray  # (B+1,) int64 (entry B unused)
     rec_dof: np.ndarray      # (n_rec,) int64: track DOFs recorded every step
     rec: np.ndarray          # (rows, n_rec) their displacements [m, rad]
     force: np.ndarray        # (rows, nw) contact forces [N]
@@ -91,11 +93,13 @@ class LaneState(NamedTuple):
     elem: np.ndarray         # (W, nw) int64: the rail element under each wheel
     problem: np.ndarray      # (W,) int64: the problem in each lane (-1: idle)
     step: np.ndarray         # (W,) int64: its last step started
-    queue: np.ndarray        # (1,) int64: the next problem to start
+    queue: np.ndarray        # (2,) int64: the next problem to start, and the end of those ready to start
+                             # (the caller raises it as it makes room for their records; >= B: all)
 
 
 def lane_state(W: int, n: int, nv: int, nw: int, nc: int) -> LaneState:
-    """Idle lanes (zeros) and a queue at problem 0: the state of a batch before its first call."""
+    """Idle lanes (zeros) and a queue at problem 0, every problem ready: the state of a batch before
+    its first call."""
     return LaneState(*(np.zeros((n, W)) for _ in range(6)), *(np.zeros((W, nv)) for _ in range(4)),
                      np.zeros((W, nc)), np.zeros((W, nw), np.int64), np.full(W, -1, np.int64),
-                     np.zeros(W, np.int64), np.zeros(1, np.int64))
+                     np.zeros(W, np.int64), np.array([0, np.iinfo(np.int64).max], np.int64))

@@ -493,7 +493,7 @@ def fake(monkeypatch):
 
     calls = []
 
-    def rows(sc, speeds, limits=None):
+    def rows(sc, speeds, limits=None, on_row=None):
         calls.extend(speeds)
         return [fake_row(sc, v) for v in speeds]
 

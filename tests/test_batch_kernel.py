@@ -9,7 +9,7 @@ import pytest
 
 import railviz
 from railviz.analysis import runner
-from railviz.engine import batch, integrate
+from railviz.engine import batch, integrate, run
 from railviz.engine.batch import LaneBatch, RunDiverged, integrate_batch, lanes_for
 from railviz.engine.cost import MAX_LANES
 from railviz.engine.integrate import integrate_many, prepare
@@ -156,19 +156,77 @@ def test_the_lane_width_keeps_the_lanes_busy():
     assert batch.lanes_balanced([1]) == 1
 
 
-def test_a_sweeps_groups_are_neighbouring_speeds_longest_first():
-    """83 speeds on 2 workers: groups of at most GROUP neighbouring speeds (their runs alike in
-    length), every speed once, the slowest group first; 8 speeds on 2 workers: 2 groups alike."""
+def test_a_sweeps_queues_share_the_runs_out_so_the_lanes_end_together():
+    """83 speeds on 2 workers: 2 queues (one batch-kernel call each, a lane taking the next run as
+    its own ends), every speed once, the slowest first in each; their lanes, 8 a queue, run for
+    the same number of steps within 1 % (steps as 1 / speed, the lanes' schedule replayed by
+    lane_makespan).  8 speeds on 2 workers: 2 queues alike; one worker: one queue."""
+    from railviz.engine.cost import lane_makespan
+
     sc = railviz.load_scenario("aln668")
     speeds = [40.0 + 5 * k for k in range(83)]
     tasks = [(sc, v) for v in speeds]
-    groups = runner._groups(tasks, list(range(83)), 2)
-    assert sorted(i for g in groups for i in g) == list(range(83))
-    assert all(len(g) <= runner.GROUP and g == list(range(g[0], g[-1] + 1)) for g in groups)
-    assert groups[0][0] == 0
-    few = runner._groups(tasks[:8], list(range(8)), 2)
-    assert few == [[0, 2, 4, 6], [1, 3, 5, 7]]
+    queues = runner._groups(tasks, list(range(83)), 2)
+    assert len(queues) == 2 and sorted(i for g in queues for i in g) == list(range(83))
+    assert [g[0] for g in queues] == [0, 1] and all(g == sorted(g) for g in queues)
+    spans = [lane_makespan([1e6 / speeds[i] for i in g], 8) for g in queues]
+    assert abs(spans[0] - spans[1]) <= 0.01 * max(spans)
+    assert sum(1e6 / v for v in speeds) / (16 * max(spans)) > 0.97       # the 16 lanes busy 97 % of the time
+    assert runner._groups(tasks[:8], list(range(8)), 2) == [[0, 2, 4, 6], [1, 3, 5, 7]]
+    assert runner._groups(tasks, list(range(83)), 1) == [list(range(83))]
 
+
+@pytest.mark.parametrize("lanes", [1, 2, 4])
+def test_lane_refill_each_run_as_it_ends(lanes, eleven):
+    """integrate_each: the eleven runs (400 steps down to 0, in no order) on 1, 2 and 4 lanes, a
+    lane taking the next run as its own ends, the records holding only as many runs as lanes (a
+    run refilled into a lane writes the rows of the run that ended there): each run is handed
+    over once, when it ends, with the single-run kernel's records bit for bit."""
+    p, x0, rec, speeds, steps = eleven
+    old = integrate_many(p, x0, speeds, steps, rec)
+    got, held = {}, []
+    real = batch.LaneBatch
+
+    def spy(*a, **kw):
+        lb = real(*a, **kw)
+        held.append(lb.records.force.shape[0])
+        return lb
+
+    def done(k, raw):
+        assert k not in got
+        got[k] = {key: getattr(raw, key).copy() for key in RECORDS}
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(batch, "LaneBatch", spy)
+        batch.integrate_each(p, x0, speeds, steps, rec, done, lanes=lanes)
+    assert sorted(got) == list(range(len(speeds)))
+    assert held == [sum(sorted(steps, reverse=True)[:lanes]) + lanes]
+    for k in range(len(speeds)):
+        for key in RECORDS:
+            assert np.array_equal(getattr(old[k], key), got[k][key]), (k, key)
+
+
+def test_lane_refill_in_a_sweeps_rows(monkeypatch):
+    """compute_rows (a sweep's queue) on 2 lanes with a hanging-sleeper zone, a joint and two cars,
+    runs of 40 to 340 km/h (one run as long as eight): each row handed to on_row as its run ends,
+    the longest last, equal to the row of its own run through the single-run kernel."""
+    over = {"zone.hanging_sleepers": "20:0.3 21:0.8", "zone.start": 10.0, "zone.end": 14.0,
+            "excitation.joint_depth": 2e-3, "excitation.joint_length": 2.0, "excitation.joint_position": 16.0,
+            "consist.cars": 2, "consist.coupling_distance": 4.0, "track.ballast_shear_stiffness": 0.0,
+            "track.ballast_shear_damping": 0.0}
+    sc = railviz.load_scenario("manchester1").with_overrides({**SHORT, **over})
+    speeds = [40.0, 300.0, 340.0, 250.0, 200.0]
+    monkeypatch.setattr(run, "lanes_balanced", lambda steps: 2)
+    seen = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", railviz.RailvizWarning)
+        rows = runner.compute_rows(sc, speeds, on_row=lambda k, row: seen.append(k))
+        alone = [simulate_many(sc, [v, v])[0].summary() for v in speeds]     # a pair: the single-run kernel
+    assert sorted(seen) == list(range(5)) and seen[-1] == 0
+    for row, ref in zip(rows, alone):
+        for key, value in row.items():
+            if key not in ("wall_s", "setup_s", "estimated_s"):        # times: not results
+                assert value == ref[key] or abs(value - ref[key]) <= RTOL * abs(ref[key]), key
 
 
 def test_a_batch_in_chunks_equals_one_call(eleven, monkeypatch):

@@ -129,7 +129,7 @@ def test_grid_speeds_times_values_are_refused_or_run(n_speeds, n_values, max_spe
 
     calls = []
 
-    def rows(sc, speeds, limits=None):
+    def rows(sc, speeds, limits=None, on_row=None):
         calls.extend(speeds)
         return [fake_row(sc, v) for v in speeds]
 

@@ -55,24 +55,27 @@ def test_cache_hit_and_resume(fake, tmp_path):
 
 def test_interrupted_sweep_resumes(monkeypatch, tmp_path):
     done = []
-    speeds = list(range(100, 300, 10))            # two groups for the batch kernel: 100 ... 190 and 200 ... 290
+    speeds = list(range(100, 300, 10))            # one queue for the batch kernel, each row handed over as it ends
 
-    def rows(sc, group, limits=None):
-        if 230 in group:
-            raise KeyboardInterrupt
-        done.extend(group)
+    def rows(sc, group, limits=None, on_row=None):
+        for k, v in enumerate(group):
+            if v == 230:
+                raise KeyboardInterrupt
+            done.append(v)
+            on_row(k, fake_row(sc, v))
         return [fake_row(sc, v) for v in group]
 
     monkeypatch.setattr(runner, "compute_rows", rows)
     with pytest.raises(KeyboardInterrupt):
         railviz.sweep("aln668", speeds, workers=1, cache_dir=tmp_path, refine=False)
-    assert done == list(range(100, 200, 10))
+    assert done == list(range(100, 230, 10))
     sc = railviz.load_scenario("aln668")
     c = RowCache(sc, tmp_path)
     c._file(120).write_text('{"speed_kmh": 12')     # a torn file is ignored
-    monkeypatch.setattr(runner, "compute_rows", lambda sc, group, limits=None: [fake_row(sc, v) for v in group])
+    monkeypatch.setattr(runner, "compute_rows", lambda sc, group, limits=None, on_row=None:
+                        [fake_row(sc, v) for v in group])
     res = railviz.sweep("aln668", speeds, workers=1, cache_dir=tmp_path, refine=False)
-    assert (res.n_cached, res.n_computed) == (9, 11)
+    assert (res.n_cached, res.n_computed) == (12, 8)
 
 
 def test_cache_env_and_version(fake, tmp_path, monkeypatch):

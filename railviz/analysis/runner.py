@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import math
 import os
+import queue
 import re
 import threading
 import warnings
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from functools import partial
 
 from railviz.analysis.cache import ROW_FIELDS, RowCache
@@ -30,6 +31,7 @@ DEFAULT_POOL = "threads"
 DEFAULT_WORKER_TIMEOUT_S = 300.0  # s a Dask sweep waits with no worker alive before it stops
 NO_WORKER_NOTE_S = 5.0    # s without a Dask worker before the sweep says so
 WORKER_POLL_S = 1.0       # s between two looks at the Dask cluster's workers
+ROW_POLL_S = 0.1          # s a local sweep waits for a row before it looks at its workers' groups
 
 
 def _limit_kw(limits) -> dict:
@@ -45,31 +47,47 @@ def compute_row(scenario, speed_kmh: float, limits=None) -> dict:
         s = simulate(scenario, speed_kmh, **_limit_kw(limits)).summary()
     except SimulationError as exc:
         raise SimulationError(f"{scenario.name} at {speed_kmh:g} km/h: {exc}") from None
-    return {k: s[k] for k in ROW_FIELDS}
+    return _row(s)
 
 
-def compute_rows(scenario, speeds_kmh, limits=None) -> list[dict]:
-    """Rows of several speeds of one scenario, integrated together by the batch kernel (see
-    ``simulate_many``)."""
-    from railviz.engine.run import simulate_many
+def compute_rows(scenario, speeds_kmh, limits=None, on_row=None) -> list[dict]:
+    """Rows of several speeds of one scenario, integrated together by the batch kernel, each lane
+    taking the next run as its own ends (see ``simulate_each``); ``on_row(k, row)`` is called with
+    each row (k: its index in ``speeds_kmh``) as its run ends."""
+    from railviz.engine.run import simulate_each
+
+    rows: list = [None] * len(speeds_kmh)
+
+    def got(k, row):
+        rows[k] = row
+        if on_row is not None:
+            on_row(k, row)
 
     try:
-        results = simulate_many(scenario, speeds_kmh, batch=True, **_limit_kw(limits))
+        simulate_each(scenario, speeds_kmh, lambda k, r: got(k, _row(r.summary())), **_limit_kw(limits))
     except SimulationError as exc:
         failed = getattr(exc, "index", None)           # a run that diverged (RunDiverged) names itself
         if len(speeds_kmh) == 1 or failed is not None:
             raise SimulationError(f"{scenario.name} at {speeds_kmh[failed or 0]:g} km/h: {exc}") from None
-        return [compute_row(scenario, v, limits) for v in speeds_kmh]   # find which speed failed
-    return [{k: s[k] for k in ROW_FIELDS} for s in (r.summary() for r in results)]   # one summary a run
+        for k, v in enumerate(speeds_kmh):             # find which speed failed
+            if rows[k] is None:
+                got(k, compute_row(scenario, v, limits))
+    return rows
 
 
-def compute_rows_quiet(scenario, speeds_kmh, limits=None) -> list[dict]:
-    """:func:`compute_rows` without the per-run warnings (for worker processes)."""
+def _row(summary: dict) -> dict:
+    return {k: summary[k] for k in ROW_FIELDS}
+
+
+def compute_rows_quiet(scenario, speeds_kmh, limits=None, group=None) -> list[dict]:
+    """:func:`compute_rows` without the per-run warnings (for worker processes): each row also sent
+    as (group, k, row) to the parent's queue the worker was started with (:func:`_worker_init`)."""
     from railviz.engine.run import RailvizWarning
 
+    post = None if group is None or _OUTBOX is None else (lambda k, row: _OUTBOX.put((group, k, row)))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RailvizWarning)
-        return compute_rows(scenario, speeds_kmh, limits)
+        return compute_rows(scenario, speeds_kmh, limits, post)
 
 
 def compute_row_quiet(scenario, speed_kmh: float, limits=None) -> dict:
@@ -100,15 +118,17 @@ def _check_workers(workers, pool):
 
 
 def _local_pool(pool: str, workers: int, stop):
-    """(executor, function of (scenario, speeds, limits)); the runs stop within a chunk of steps
-    once ``stop`` is set (a thread's runs through :func:`railviz.engine.integrate.stop_when`, a
-    process's through the multiprocessing event its initializer keeps)."""
+    """(executor, function of (scenario, speeds, limits, group)); the runs stop within a chunk of
+    steps once ``stop`` is set (a thread's runs through :func:`railviz.engine.integrate.stop_when`,
+    a process's through the multiprocessing event its initializer keeps), and each row is also
+    sent to ``stop.rows`` as (group, k, row) when its run ends."""
     if pool == "threads":
-        return ThreadPoolExecutor(workers, thread_name_prefix="railviz-sweep"), partial(_rows_until, stop.thread)
+        return (ThreadPoolExecutor(workers, thread_name_prefix="railviz-sweep"),
+                partial(_rows_until, stop.thread, stop.rows))
     # forkserver: safe when the caller has threads (dashboard, Dask client); children load the
     # JIT cache and factor the track once each
     return (ProcessPoolExecutor(workers, mp_context=stop.context, initializer=_worker_init,
-                                initargs=(os.getpid(), stop.process)), compute_rows_quiet)
+                                initargs=(os.getpid(), stop.process, stop.rows)), compute_rows_quiet)
 
 
 def process_context():
@@ -121,14 +141,27 @@ def process_context():
 
 class _Stop:
     """The stop flag of one local batch: a threading.Event for threads, a multiprocessing one
-    (made only for a process pool) for processes."""
+    (made only for a process pool) for processes; and the queue on which the workers send each
+    row as its run ends (a queue.Queue, or a multiprocessing one)."""
 
     def __init__(self, pool: str):
         self.thread = threading.Event()
         self.context = self.process = None
+        self.rows = queue.Queue()
         if pool == "processes":
             self.context = process_context()
             self.process = self.context.Event()
+            self.rows = self.context.Queue()
+
+    def arrived(self, timeout: float) -> list:
+        """The rows sent, (group, k, row): waiting up to ``timeout`` s for the first."""
+        out = []
+        try:
+            out.append(self.rows.get(timeout=timeout))
+            while True:
+                out.append(self.rows.get_nowait())
+        except queue.Empty:
+            return out
 
     def set(self) -> None:
         self.thread.set()
@@ -136,23 +169,32 @@ class _Stop:
             self.process.set()
 
 
-def _rows_until(stop, scenario, speeds_kmh, limits=None) -> list[dict]:
-    """:func:`compute_rows` in a pool thread, stopping within a chunk of steps once ``stop`` is set."""
+def _rows_until(stop, rows, scenario, speeds_kmh, limits=None, group=None) -> list[dict]:
+    """:func:`compute_rows` in a pool thread, stopping within a chunk of steps once ``stop`` is set;
+    each row also put on ``rows`` as (group, k, row) as its run ends."""
     from railviz.engine.integrate import stop_when
 
     with stop_when(stop):
-        return compute_rows(scenario, speeds_kmh, limits)
+        return compute_rows(scenario, speeds_kmh, limits, lambda k, row: rows.put((group, k, row)))
 
 
-def _worker_init(owner_pid: int, stop) -> None:
+_OUTBOX = None   # in a worker process: the parent's queue of rows (set by _worker_init)
+
+
+def _worker_init(owner_pid: int, stop, rows=None) -> None:
     """In a worker process: Ctrl-C is the parent's to handle (the worker stops when the parent
-    sets ``stop``), and the worker dies with the parent."""
+    sets ``stop``), the worker dies with the parent, and it sends rows on ``rows`` (its exit does
+    not wait for them to be read: each also comes back with its group's result)."""
     import signal
 
     from railviz.engine.integrate import set_stop_event
 
+    global _OUTBOX
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     set_stop_event(stop)
+    if rows is not None:
+        rows.cancel_join_thread()
+        _OUTBOX = rows
     _die_with_parent(owner_pid)
 
 
@@ -332,21 +374,33 @@ def _run_rows(tasks, workers, pool, client, cache, cache_dir, progress, done_bef
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RailvizWarning)  # one aggregated warning per sweep instead
+        seen: set = set()
+
+        def take(i, row):                   # a row arrives as its run ends, and again with its group's rows
+            if i not in seen:
+                seen.add(i)
+                finish(i, row)
+
         if batch.workers == 1:
             batch.pool = "serial"
             for g in groups:
-                for i, row in zip(g, compute_rows(tasks[g[0]][0], [tasks[i][1] for i in g], limits)):
-                    finish(i, row)
+                rows = compute_rows(tasks[g[0]][0], [tasks[i][1] for i in g], limits,
+                                    lambda k, row, g=g: take(g[k], row))
+                for i, row in zip(g, rows):
+                    take(i, row)
             return out
         stop = _Stop(pool)
         ex, fn = _local_pool(pool, batch.workers, stop)
+
         try:
-            pending = {ex.submit(fn, tasks[g[0]][0], [tasks[i][1] for i in g], limits): g for g in groups}
+            pending = {ex.submit(fn, tasks[g[0]][0], [tasks[i][1] for i in g], limits, n): n
+                       for n, g in enumerate(groups)}
             while pending:
-                ready, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for f in ready:
-                    for i, row in zip(pending.pop(f), f.result()):
-                        finish(i, row)
+                for n, k, row in stop.arrived(ROW_POLL_S):
+                    take(groups[n][k], row)
+                for f in [f for f in pending if f.done()]:
+                    for i, row in zip(groups[pending.pop(f)], f.result()):
+                        take(i, row)
         except BaseException:               # Ctrl-C or a failed row: the running rows stop within a chunk
             stop.set()
             raise
@@ -355,28 +409,33 @@ def _run_rows(tasks, workers, pool, client, cache, cache_dir, progress, done_bef
     return out
 
 
-GROUP = 16   # runs per batch-kernel call: 16 lanes, or (8-15 runs) 8 lanes, a lane whose run ends taking another
+GROUP = 16   # the most runs whose records a batch-kernel call holds at once (its widest lanes)
 
 
 def _groups(tasks, todo, workers: int) -> list[list[int]]:
-    """Task indices of ``todo`` (ascending speed: longest runs first) in groups of one scenario of
-    at most GROUP runs, at least ``workers`` groups where there are runs enough for 4 lanes each.
-    With at least two groups per worker, each group is a run of neighbouring speeds, whose runs
-    are alike in length and so keep the kernel's lanes busy together (a run at 40 km/h beside
-    ones at 250 km/h keeps a batch stepping for idle lanes); the groups go out longest first and
-    the workers share them out.  With fewer, each group takes every k-th speed, so that the few
-    groups' work is alike."""
+    """Task indices of ``todo`` (ascending speed: longest runs first) in queues of one scenario,
+    one batch-kernel call each (``simulate_each``: a lane whose run ends takes the next run of
+    its queue).  A scenario's runs make min(workers, runs // 4) queues (at least one), shared
+    out as the lanes of all of them, W each, would take the runs longest first (a run's steps go
+    as 1 / speed): the queues end together.  W is the width of least estimated time
+    (:data:`railviz.engine.cost.LANE_STEP_COST`); the pool hands the queues to the workers."""
+    from railviz.engine.cost import LANE_STEP_COST, lane_makespan
+
     by_scenario: dict = {}
     for i in todo:
         by_scenario.setdefault(tasks[i][0].digest(), []).append(i)
     groups: list[list[int]] = []
     for items in by_scenario.values():
-        k = max(math.ceil(len(items) / GROUP), min(workers, len(items) // 4), 1)
-        if k >= 2 * max(1, workers):
-            size = math.ceil(len(items) / k)
-            groups += [items[j:j + size] for j in range(0, len(items), size)]
-        else:
-            groups += [items[j::k] for j in range(k)]
+        k = max(1, min(workers, len(items) // 4))
+        steps = [round(1e9 / max(float(tasks[i][1]), 1e-6)) for i in items]
+        widths = [w for w in LANE_STEP_COST if k * w <= len(items)] or [1]
+        w = min(widths, key=lambda w: (lane_makespan(steps, k * w) * LANE_STEP_COST[w], -w))
+        ends, queues = [0] * (k * w), [[] for _ in range(k)]
+        for i, st in zip(items, steps):            # lane l is one of queue l % k's
+            lane = ends.index(min(ends))
+            ends[lane] += st
+            queues[lane % k].append(i)
+        groups += queues
     return groups
 
 

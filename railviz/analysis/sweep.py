@@ -225,7 +225,7 @@ def _check_runs(base: Scenario, speeds, values, n_values: int | None, limits: Li
     n = len(speeds) * (n_values if known else len(values))
     if n > limits.max_speeds:
         more = "" if known else " or more"
-        seconds = estimate(base, speeds).seconds * n / len(speeds)
+        seconds = estimate(base, speeds, batch=True).seconds * n / len(speeds)
         raise CostError(f"grid: {len(speeds):,} speeds x {n // len(speeds):,}{more} values = {n:,}{more} runs, "
                         f"about {duration(seconds)}: more than max_speeds = {limits.max_speeds:,} runs; give "
                         f"fewer speeds or values, or raise the limit (--max-speeds, max_speeds=)")

@@ -266,7 +266,7 @@ def time_map_cost(scs, speeds, refine_step, limits: Limits) -> Cost:
 
     per_point = len(speeds) + _max_refined(speeds, refine_step)
     n_runs = len(scs) * per_point
-    costs = [estimate(sc, speeds) for sc in scs]
+    costs = [estimate(sc, speeds, batch=True) for sc in scs]
     worst = max(costs, key=lambda c: c.n_steps)
     cost = Cost(f"the map's {n_runs:,} runs ({len(scs)} points x up to {per_point} speeds)", worst.n_dof,
                 worst.n_steps, sum(c.total_steps for c in costs) * per_point // max(1, len(speeds)),

@@ -49,26 +49,31 @@ def _sweep_rows(use_batch: bool):
     from railviz.analysis import runner
     from railviz.engine.run import simulate_many
 
-    def pairs(scenario, speeds_kmh, limits=None):
+    def pairs(scenario, speeds_kmh, limits=None, on_row=None):
         res = simulate_many(scenario, speeds_kmh, **runner._limit_kw(limits))
         return [{k: s[k] for k in runner.ROW_FIELDS} for s in (r.summary() for r in res)]
 
     return runner.compute_rows if use_batch else pairs
 
 
+def _pair_groups(tasks, todo, workers):
+    """The old sweep's groups: neighbouring speeds two by two (the single-run kernel's pairs)."""
+    return [todo[j:j + 2] for j in range(0, len(todo), 2)]
+
+
 def _sweep_wall(use_batch: bool, speeds) -> float:
     from railviz.analysis import runner
     from railviz.analysis.sweep import sweep
 
-    keep_fn, keep_group = runner.compute_rows, runner.GROUP
+    keep_fn, keep_groups = runner.compute_rows, runner._groups
     runner.compute_rows = _sweep_rows(use_batch)
-    runner.GROUP = runner.GROUP if use_batch else 2
+    runner._groups = runner._groups if use_batch else _pair_groups
     try:
         t = time.perf_counter()
         sweep(SCENARIO, speeds, workers=2, pool="threads", cache=False, refine=False)
         return time.perf_counter() - t
     finally:
-        runner.compute_rows, runner.GROUP = keep_fn, keep_group
+        runner.compute_rows, runner._groups = keep_fn, keep_groups
 
 
 def run(quick: bool = False) -> dict:

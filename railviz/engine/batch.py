@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from railviz.engine.cost import LANE_STEP_COST, lane_makespan, lanes_balanced  # noqa: F401 - kept here
 from railviz.engine.integrate import Prepared, Raw, check_stop, chunk_steps, diverged, start_state, vehicle_of
 from railviz.errors import SimulationError
 from railviz_kernels import newmark
@@ -37,67 +38,82 @@ def lanes_for(n_runs: int) -> int:
     return max(w for w in LANE_WIDTHS if w <= max(1, n_runs))
 
 
-# CPU time of one step of a batch whose W lanes are all busy, relative to one lane (aln668, 1008
-# DOF, 2026-12-20 on the 2-core machine, the widths advanced in turn by 100 steps, two runs: one
-# lane 20 ns per DOF-step; the lanes' Newton at once makes a lane's share cheaper the wider).
-LANE_STEP_COST = {1: 1.0, 2: 1.40, 4: 1.65, 8: 2.5, 16: 4.26}
-
-
-def lane_makespan(n_steps, lanes: int) -> int:
-    """Steps until the last lane is done when runs of ``n_steps`` (in the order given) start on
-    ``lanes`` lanes, each lane taking the next run when its own ends (as the kernel does)."""
-    ends = [0] * lanes
-    for s in n_steps:
-        k = ends.index(min(ends))
-        ends[k] += int(s)
-    return max(ends)
-
-
-def lanes_balanced(n_steps) -> int:
-    """The lane width of least estimated CPU time for runs of ``n_steps`` started longest first:
-    :func:`lane_makespan` times :data:`LANE_STEP_COST`.  Wide lanes are cheaper per run only while
-    they stay busy: one long run among short ones keeps a wide batch stepping for idle lanes."""
-    order = sorted((int(s) for s in n_steps), reverse=True)
-    widths = [w for w in LANE_WIDTHS if w <= max(1, len(order))]
-    return min(widths, key=lambda w: (lane_makespan(order, w) * LANE_STEP_COST[w], -w))
-
-
 class LaneBatch:
     """Runs at ``speeds`` [m/s] for ``n_steps`` steps each from the static equilibrium at
     ``wheel_x0`` [m] on ``lanes`` lanes, advanced by :meth:`advance` a bounded number of steps at
-    a time (the records are those of one uninterrupted call, to the last bit)."""
+    a time (the records are those of one uninterrupted call, to the last bit).
+
+    ``regions=None``: every run has rows of its own in the records.  ``regions=R``: the records
+    hold R runs at a time, in regions sized by the R longest runs (the runs given longest first:
+    a later run fits any region an earlier one leaves).  Run R and the later ones start only once
+    :meth:`release` has given back the region of a finished run (the kernel returns when a lane
+    waits for one): the caller takes each finished run's records (:meth:`finished`, :meth:`raw`)
+    and releases it, so that the lanes stay full while memory is that of R runs."""
 
     def __init__(self, p: Prepared, wheel_x0, speeds, n_steps, rec_dof, *, field_every: int = 10,
-                 lanes: int | None = None):
+                 lanes: int | None = None, regions: int | None = None):
         track, fac, vm = p.track, p.factored, p.vehicle
         self.dt = p.settings["dt"]
         st = start_state(p, np.asarray(wheel_x0, float), speeds, n_steps)
         self.steps = steps = st.motion.n_steps
         B, n, nv, nw = steps.size, track.n_dof, vm.M.shape[0], vm.wheel_dof.size
         self.lanes = lanes_for(B) if lanes is None else int(lanes)
+        self.field_every = int(field_every)
         rec_dof = np.asarray(rec_dof, np.int64)
         field_dof = track.rail_w_dof.astype(np.int64)
-        self.start, self.frame_start = start, frame_start = offsets(steps + 1), offsets(steps // field_every + 1)
-
-        def rows(x0, count, width):
-            out = np.zeros((count, width))
-            out[start[:-1] if count == start[-1] else frame_start[:-1]] = x0
-            return out
-
-        self.records = BatchRecords(start, frame_start, rec_dof, rows(st.ut[rec_dof], start[-1], rec_dof.size),
-                                    rows(st.F0, start[-1], nw), rows(st.d0, start[-1], nw),
-                                    rows(st.uv, start[-1], nv), field_dof, int(field_every),
-                                    rows(st.ut[field_dof], frame_start[-1], field_dof.size),
-                                    np.zeros(B, np.int64), np.zeros(B, np.int64))
+        held = np.arange(B) if regions is None else np.arange(min(B, max(1, int(regions))))
+        if regions is not None and np.any(np.diff(steps) > 0):
+            raise ValueError("runs held in regions must be given longest first")
+        start, frame_start = np.zeros(B + 1, np.int64), np.zeros(B + 1, np.int64)
+        start[held], frame_start[held] = offsets(steps[held] + 1)[:-1], offsets(steps[held] // field_every + 1)[:-1]
+        self.start, self.frame_start = start, frame_start
+        rows, frames = int(np.sum(steps[held] + 1)), int(np.sum(steps[held] // field_every + 1))
+        self._x0 = (st.ut[rec_dof], st.F0, st.d0, st.uv, st.ut[field_dof])
+        self.records = BatchRecords(start, frame_start, rec_dof, np.zeros((rows, rec_dof.size)), np.zeros((rows, nw)),
+                                    np.zeros((rows, nw)), np.zeros((rows, nv)), field_dof, self.field_every,
+                                    np.zeros((frames, field_dof.size)), np.zeros(B, np.int64), np.zeros(B, np.int64))
+        for b in held:
+            self._first_rows(b)
+        self._free: list[int] = []           # runs whose region is free (the region: their start, frame_start)
+        self._taken = np.zeros(B, bool)      # runs given out by finished()
         sup = supports(track, fac)
         self.static_force = st.F0
+        self._lanes = lane_state(self.lanes, n, nv, nw, nw + sup.stiffness.size)
+        self._lanes.queue[1] = held.size
         self._args = (batch_track(fac, self.lanes), rail_elements(track), vehicle_of(p), st.motion,
                       ExternalLoad(np.zeros(n), np.zeros(nv), np.zeros((B, 1))), st.state, self.records, sup,
-                      lane_state(self.lanes, n, nv, nw, nw + sup.stiffness.size))
+                      self._lanes)
+
+    def _first_rows(self, b: int) -> None:
+        """Step 0 of run b (the static state) in its rows."""
+        r = self.records
+        rec, force, delta, veh, field = self._x0
+        i = self.start[b]
+        r.rec[i], r.force[i], r.compression[i], r.vehicle[i] = rec, force, delta, veh
+        r.field[self.frame_start[b]] = field
 
     def advance(self, max_steps: int) -> bool:
         """At most ``max_steps`` steps of the lanes; whether any run has steps left."""
         return bool(run_batch(self.lanes, *self._args, np.int64(max_steps)))
+
+    def finished(self) -> list[int]:
+        """The runs ended (all their steps, or stopped on a non-OK status) since the last call, in order."""
+        r, q = self.records, self._lanes.queue
+        started = np.arange(self.steps.size) < q[0]
+        ended = started & ~np.isin(np.arange(self.steps.size), self._lanes.problem)
+        new = np.flatnonzero(ended & ~self._taken)
+        self._taken[new] = True
+        return [int(b) for b in new if r.status[b] != newmark.OK or r.reached[b] == self.steps[b]]
+
+    def release(self, b: int) -> None:
+        """Give run b's region (its records: no longer read) to the next run waiting for one."""
+        self._free.append(b)
+        q = self._lanes.queue
+        while self._free and q[1] < self.steps.size:
+            nxt, old = int(q[1]), self._free.pop()
+            self.start[nxt], self.frame_start[nxt] = self.start[old], self.frame_start[old]
+            self._first_rows(nxt)
+            q[1] = nxt + 1
 
     def failed(self) -> list[int]:
         """The runs that stopped on a non-OK kernel status, in order."""
@@ -108,9 +124,10 @@ class LaneBatch:
         return RunDiverged(str(diverged(r.status[b], r.reached[b], self.steps[b], self.dt)), b)
 
     def raw(self, b: int) -> Raw:
-        """Run ``b``'s records (views of the batch's arrays)."""
+        """Run ``b``'s records (views of the batch's arrays; with regions, valid until :meth:`release`)."""
         r = self.records
-        rows, frames = slice(self.start[b], self.start[b + 1]), slice(self.frame_start[b], self.frame_start[b + 1])
+        rows = slice(self.start[b], self.start[b] + self.steps[b] + 1)
+        frames = slice(self.frame_start[b], self.frame_start[b] + self.steps[b] // self.field_every + 1)
         return Raw(np.arange(self.steps[b] + 1) * self.dt, r.force[rows], r.compression[rows], r.vehicle[rows],
                    r.rec[rows], r.field[frames], int(r.field_every), self.static_force)
 
@@ -130,3 +147,32 @@ def integrate_batch(p: Prepared, wheel_x0, speeds, n_steps, rec_dof, *, field_ev
     for b in batch.failed()[:1]:
         raise batch.error(b)
     return [batch.raw(b) for b in range(batch.steps.size)]
+
+
+def integrate_each(p: Prepared, wheel_x0, speeds, n_steps, rec_dof, on_done, *, field_every: int = 10,
+                   lanes: int | None = None) -> None:
+    """:func:`integrate_batch` handing each run to ``on_done(k, raw)`` (k: its index among the
+    runs given) as it ends, between two chunks, while the other lanes wait; the raw's arrays are
+    views that the next run of its lane overwrites once ``on_done`` returns (copy what is kept).
+    A lane whose run ended takes the next run at once (lane refill, longest runs first whatever
+    the order given), and the records hold ``lanes`` runs at a time.  A run that diverges raises
+    :class:`RunDiverged` (its index as given) once the runs ended before it are handed over."""
+    steps = np.asarray(n_steps, np.int64)
+    order = sorted(range(steps.size), key=lambda k: -steps[k])
+    lanes = lanes_for(steps.size) if lanes is None else int(lanes)
+    batch = LaneBatch(p, wheel_x0, [speeds[k] for k in order], steps[order], rec_dof, field_every=field_every,
+                      lanes=lanes, regions=lanes)
+    chunk = chunk_steps(p.n_dof, p.vehicle.wheel_dof.size, batch.lanes)
+    more = True
+    while more:
+        more = batch.advance(chunk)
+        ended = batch.finished()
+        for b in ended:
+            if batch.records.status[b] == newmark.OK:
+                on_done(order[b], batch.raw(b))
+        for b in ended:
+            if batch.records.status[b] != newmark.OK:
+                raise RunDiverged(str(batch.error(b)), order[b])
+            batch.release(b)
+        if more:
+            check_stop(int(batch.records.reached.min()), int(batch.steps.max()))

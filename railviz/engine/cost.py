@@ -18,7 +18,12 @@ from railviz.model.layout import track_size
 
 N_VEHICLE_DOF = 10
 N_WHEELS = 4
-NS_PER_DOF_STEP = 20.0           # ns per DOF per step of the time loop (bench: 16-17 ns on 2 cores)
+NS_PER_DOF_STEP = 20.0           # ns per DOF per step of the single-run kernel (bench: 16-17 ns on 2 cores)
+NS_PER_DOF_LANE_STEP = 14.0      # the batch kernel on one lane (bench: 1.4-1.8x faster; single runs go there)
+# CPU time of one step of a batch whose W lanes are all busy, relative to one lane (aln668, 1008
+# DOF, 2026-12-20 on the 2-core machine, the widths advanced in turn by 100 steps, two runs: one
+# lane 20 ns per DOF-step; the lanes' Newton at once makes a lane's share cheaper the wider).
+LANE_STEP_COST = {1: 1.0, 2: 1.40, 4: 1.65, 8: 2.5, 16: 4.26}
 NS_PER_EXTRA_WHEEL_PAIR_STEP = 200.0   # ns per step per wheel pair beyond one car's 16 (3 cars at 250 km/h: 2.1-3.8 s)
 NS_PER_DOF_SETUP = 3000.0        # ns per DOF for assembly, factorisation and the banded inverse rows
 # The receptance, measured through `railviz receptance --json` (one BLAS thread) at 1,000-3,400 DOF
@@ -115,16 +120,49 @@ def field_every_for(n_steps: int, field_every: int) -> int:
     return max(int(field_every), math.ceil((n_steps + 1) / MAX_FIELD_FRAMES))
 
 
-def ns_per_step(n_dof: int, cars: int) -> float:
-    """Estimated time [ns] of one time step of one problem: ``n_dof`` DOFs (track and vehicle) and
-    ``cars`` cars (a train's contact equations grow as its wheels squared)."""
+def ns_per_step(n_dof: int, cars: int, ns_per_dof: float = NS_PER_DOF_STEP) -> float:
+    """Estimated time [ns] of one time step of one problem: ``n_dof`` DOFs (track and vehicle) at
+    ``ns_per_dof`` (default: the single-run kernel's) and ``cars`` cars (a train's contact
+    equations grow as its wheels squared)."""
     extra_pairs = (N_WHEELS * cars) ** 2 - N_WHEELS**2
-    return n_dof * NS_PER_DOF_STEP + extra_pairs * NS_PER_EXTRA_WHEEL_PAIR_STEP
+    return n_dof * ns_per_dof + extra_pairs * NS_PER_EXTRA_WHEEL_PAIR_STEP
 
 
-def estimate_run(scenario, n_steps: list[int], n_recorded: int = 1, what: str = "the run") -> Cost:
+def lane_makespan(n_steps, lanes: int) -> int:
+    """Steps until the last lane is done when runs of ``n_steps`` (in the order given) start on
+    ``lanes`` lanes, each lane taking the next run when its own ends (as the batch kernel does)."""
+    ends = [0] * lanes
+    for s in n_steps:
+        k = ends.index(min(ends))
+        ends[k] += int(s)
+    return max(ends)
+
+
+def lanes_balanced(n_steps) -> int:
+    """The lane width of least estimated CPU time for runs of ``n_steps`` started longest first:
+    :func:`lane_makespan` times :data:`LANE_STEP_COST`.  Wide lanes are cheaper per run only while
+    they stay busy: one long run among short ones keeps a wide batch stepping for idle lanes."""
+    order = sorted((int(s) for s in n_steps), reverse=True)
+    widths = [w for w in LANE_STEP_COST if w <= max(1, len(order))]
+    return min(widths, key=lambda w: (lane_makespan(order, w) * LANE_STEP_COST[w], -w))
+
+
+def lane_steps(n_steps) -> float:
+    """One lane's steps that cost as much CPU time as the batch kernel's runs of ``n_steps`` on
+    the width :func:`lanes_balanced` picks (the runs longest first, each lane taking the next)."""
+    if not len(n_steps):
+        return 0.0
+    w = lanes_balanced(n_steps)
+    return lane_makespan(sorted((int(s) for s in n_steps), reverse=True), w) * LANE_STEP_COST[w]
+
+
+def estimate_run(scenario, n_steps: list[int], n_recorded: int = 1, what: str = "the run", *,
+                 batch: bool = False, held: int | None = None) -> Cost:
     """Cost of integrating ``scenario`` (validated) for each entry of ``n_steps`` (the runs of one
-    call), recording ``n_recorded`` sleepers.  Every run's records are held until the call returns:
+    call), recording ``n_recorded`` sleepers; ``batch``: through the batch kernel (as a single
+    run of :func:`railviz.engine.run.simulate` and a sweep's rows), else the single-run kernel.
+    Every run's records are held until the call returns (``held``: only those of the ``held``
+    longest at a time, as simulate_each's lanes):
     the batch kernel's are sized by each run's own steps, the pairs' by the longer run of the pair
     (the estimate is the larger of the two), plus each run's start state and the lanes' arrays."""
     n_nodes, n_track = track_size(scenario.track, scenario.settings)
@@ -136,14 +174,21 @@ def estimate_run(scenario, n_steps: list[int], n_recorded: int = 1, what: str = 
     per_step = ((3 * N_WHEELS + N_VEHICLE_DOF) * cars + n_recorded + 1) * 8
 
     def run_bytes(steps: int) -> int:
-        return (steps + 1) * per_step + (steps // every + 1) * n_nodes * 8 + 8 * n_dof * 8
+        return (steps + 1) * per_step + (steps // every + 1) * n_nodes * 8
 
-    own = sum(run_bytes(s) for s in n_steps)
-    pairs = sum(len(n_steps[k:k + 2]) * run_bytes(max(n_steps[k:k + 2])) for k in range(0, len(n_steps), 2))
+    state = 8 * n_dof * 8 * len(n_steps)                                     # each run's start and end
+    own = sum(run_bytes(s) for s in sorted(n_steps, reverse=True)[:held])
+    pairs = 0 if held else sum(len(n_steps[k:k + 2]) * run_bytes(max(n_steps[k:k + 2]))
+                               for k in range(0, len(n_steps), 2))
     lanes = 6 * MAX_LANES * n_dof * 8                                        # the batch kernel's (n, W) arrays
     setup_bytes = n_track * 8 * 400                                          # matrices, factors, banded rows
-    seconds = (sum(n_steps) * ns_per_step(n_dof, cars) + n_dof * NS_PER_DOF_SETUP) * 1e-9
-    return Cost(what, n_dof, longest, sum(n_steps), max(own, pairs) + lanes + setup_bytes, seconds, every)
+    if batch:
+        step_s = lane_steps(n_steps) * ns_per_step(n_dof, cars, NS_PER_DOF_LANE_STEP)
+    else:
+        step_s = sum(n_steps) * ns_per_step(n_dof, cars)
+    seconds = (step_s + n_dof * NS_PER_DOF_SETUP) * 1e-9
+    return Cost(what, n_dof, longest, sum(n_steps), max(own, pairs) + state + lanes + setup_bytes, seconds,
+                every)
 
 
 def estimate_receptance_cost(scenario, n_steps: int, n_fft: int, n_freqs: int, vehicle: bool = True) -> Cost:

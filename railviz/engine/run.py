@@ -11,7 +11,7 @@ import numpy as np
 
 from railviz.config.facts import check_speed
 from railviz.config.scenario import Scenario, load_scenario
-from railviz.engine.batch import RunDiverged, integrate_batch, lanes_balanced
+from railviz.engine.batch import RunDiverged, integrate_batch, integrate_each, lanes_balanced
 from railviz.engine.cost import Cost, CostError, Limits, estimate_run
 from railviz.engine.integrate import integrate_many, prepare
 from railviz.engine.metrics import annex_sleeper_position, delta_dyn, z_sl
@@ -244,16 +244,16 @@ def _sleeper_indices(record_sleepers) -> list[int]:
     return [int(i) for i in items]
 
 
-def estimate(scenario, speeds_kmh, *, record_sleepers=(), **overrides) -> Cost:
-    """The cost of ``simulate_many(scenario, speeds_kmh, ...)`` from the scenario alone (nothing is
-    assembled); raises the same UserErrors as the run would for bad values."""
+def estimate(scenario, speeds_kmh, *, record_sleepers=(), batch: bool = False, **overrides) -> Cost:
+    """The cost of ``simulate_many(scenario, speeds_kmh, batch=batch, ...)`` from the scenario alone
+    (nothing is assembled); raises the same UserErrors as the run would for bad values."""
     sc = with_train(load_scenario(scenario).with_overrides(overrides))
     speeds = [check_speed(v) for v in (speeds_kmh if isinstance(speeds_kmh, (list, tuple)) else [speeds_kmh])]
     travel = travel_length(sc)
     steps = [n_steps_of(travel, v / 3.6, sc.settings["dt"]) for v in speeds]
     n_rec = 1 + len(_sleeper_indices(record_sleepers))
     what = "the run" if len(steps) == 1 else f"the {len(steps)} runs"
-    return estimate_run(sc, steps, n_rec, what)
+    return estimate_run(sc, steps, n_rec, what, batch=batch or len(steps) == 1)
 
 
 def corrugation_warning(settings: dict, speed_ms: float) -> str | None:
@@ -340,6 +340,24 @@ def simulate_many(scenario, speeds_kmh, *, record_sleepers=(), max_steps=None, m
     SIMD lanes, the same results; one speed always goes there, on one lane: 1.4-1.8x faster than
     the single-run kernel).  ``wall_s`` of each result is its share of the batch's time, in
     proportion to its steps."""
+    out = []
+    _simulate(scenario, speeds_kmh, record_sleepers, max_steps, max_memory_gb, overrides, batch, out)
+    return out
+
+
+def simulate_each(scenario, speeds_kmh, on_result, *, record_sleepers=(), max_steps=None, max_memory_gb=None,
+                  **overrides) -> None:
+    """:func:`simulate_many` through the batch kernel, handing each run to ``on_result(k, result)``
+    (k: its index in ``speeds_kmh``) as it ends: a lane whose run ended takes the next at once
+    (longest runs first), and only the records of as many runs as lanes are held (the estimate
+    checked against ``max_memory_gb`` counts those).  The result's arrays are views that the next
+    run of its lane overwrites once ``on_result`` returns: copy what is kept.  ``wall_s``: the
+    batch's time so far, shared in proportion to the steps of the runs ended."""
+    _simulate(scenario, speeds_kmh, record_sleepers, max_steps, max_memory_gb, overrides, True, on_result)
+
+
+def _simulate(scenario, speeds_kmh, record_sleepers, max_steps, max_memory_gb, overrides, batch, out):
+    """simulate_many (``out`` a list: the results appended) or simulate_each (``out`` its on_result)."""
     t_setup = time.perf_counter()
     limits = Limits.of(max_steps, max_memory_gb)
     sc = with_train(load_scenario(scenario).with_overrides(overrides))
@@ -350,18 +368,20 @@ def simulate_many(scenario, speeds_kmh, *, record_sleepers=(), max_steps=None, m
     travel = travel_length(sc)
     Vs = [v / 3.6 for v in speeds_kmh]
     steps = [n_steps_of(travel, V, dt) for V in Vs]
-    cost = estimate_run(sc, steps, 1 + len(extra), "the run" if len(steps) == 1 else f"the {len(steps)} runs")
+    held = lanes_balanced(steps) if callable(out) else None
+    cost = estimate_run(sc, steps, 1 + len(extra), "the run" if len(steps) == 1 else f"the {len(steps)} runs",
+                        batch=batch or len(steps) == 1, held=held)
     hint = "use a larger settings.dt, a higher speed or a shorter settings.line_length"
     cost.check(limits, hint)
     try:
-        return _simulate_checked(sc, speeds_kmh, extra, steps, cost, t_setup, batch)
+        _simulate_checked(sc, speeds_kmh, extra, steps, cost, t_setup, batch, out)
     except MemoryError:              # within the limits given, beyond what this machine can allocate now
         raise CostError(f"{cost.describe()}: this machine could not allocate it (out of memory, within "
                         f"max_memory_gb = {limits.max_memory_gb:g}); {hint}") from None
 
 
-def _simulate_checked(sc, speeds_kmh, extra, steps, cost, t_setup, batch=False) -> list[Result]:
-    """:func:`simulate_many` once its values and cost are checked."""
+def _simulate_checked(sc, speeds_kmh, extra, steps, cost, t_setup, batch, out) -> None:
+    """:func:`_simulate` once its values and cost are checked."""
     s, dt = sc.settings, sc.settings["dt"]
     Vs = [v / 3.6 for v in speeds_kmh]
     p = prepare(sc)
@@ -374,7 +394,7 @@ def _simulate_checked(sc, speeds_kmh, extra, steps, cost, t_setup, batch=False) 
         for w in (*excitation_warnings(sc, p.excitation, V, le), *geometry):
             if w:
                 m.append(w)
-                warnings.warn(w, RailvizWarning, stacklevel=3)
+                warnings.warn(w, RailvizWarning, stacklevel=4)
 
     wheel_x0 = _wheels(sc)
     annex = track.nearest_sleeper(annex_sleeper_position(wheel_x0[-1], s["line_length"]))
@@ -385,6 +405,32 @@ def _simulate_checked(sc, speeds_kmh, extra, steps, cost, t_setup, batch=False) 
                                   f"(0..{len(track.sleeper_x) - 1})")
     rec_dof = track.sleeper_dof[np.array(rec_idx)]
     setup_s = time.perf_counter() - t_setup
+    r_static = vm.static_wheel_load
+
+    def result(k: int, raw, wall: float) -> Result:
+        t, force, V = raw.t, raw.force, Vs[k]
+        return check_finite(Result(
+            scenario=sc.name, speed_kmh=speeds_kmh[k], t=t, wheel_x0=wheel_x0, contact_force=force,
+            compression=raw.compression, vehicle=raw.vehicle, sleeper_x=track.sleeper_x[np.array(rec_idx)],
+            sleeper_index=np.array(rec_idx), sleeper_deflection=raw.rec,
+            field_t=np.arange(raw.field.shape[0]) * raw.field_every * dt, field_x=track.node_x.copy(),
+            field_w=raw.field, all_sleeper_x=track.sleeper_x.copy(), R_static=r_static,
+            delta_dyn=delta_dyn(t, force[:, 2], r_static, s["dyn_window_length"] / V),
+            z_sl=z_sl(raw.rec[:, 0]), contact_loss=bool(np.any(force[1:] <= 0.0)),
+            n_dof=p.n_dof, n_steps=steps[k], wall_s=wall, setup_s=setup_s, dt=dt, warnings=msgs[k],
+            estimated_s=cost.seconds * steps[k] / cost.total_steps, estimated_memory_MB=cost.bytes / 1e6,
+        ))
+
+    if callable(out):                        # simulate_each: each run handed over as it ends
+        t0, ended = time.perf_counter(), [0]
+
+        def done(k, raw):
+            ended[0] += steps[k]
+            out(k, result(k, raw, (time.perf_counter() - t0) * steps[k] / ended[0]))
+
+        integrate_each(p, wheel_x0, Vs, steps, rec_dof, done, field_every=cost.field_every,
+                       lanes=lanes_balanced(steps))
+        return
     raws, walls = [], []
     lanes = batch or len(Vs) == 1            # one run: the batch kernel on one lane (same results, faster)
     if lanes:
@@ -395,19 +441,4 @@ def _simulate_checked(sc, speeds_kmh, extra, steps, cost, t_setup, batch=False) 
         wall = time.perf_counter() - t0
         raws += pair
         walls += [wall * st / sum(steps[k:k + 2]) for st in steps[k:k + 2]]
-    r_static = vm.static_wheel_load
-    out = []
-    for raw, V, v_kmh, n_steps, wall, m in zip(raws, Vs, speeds_kmh, steps, walls, msgs):
-        t, force = raw.t, raw.force
-        out.append(check_finite(Result(
-            scenario=sc.name, speed_kmh=v_kmh, t=t, wheel_x0=wheel_x0, contact_force=force,
-            compression=raw.compression, vehicle=raw.vehicle, sleeper_x=track.sleeper_x[np.array(rec_idx)],
-            sleeper_index=np.array(rec_idx), sleeper_deflection=raw.rec,
-            field_t=np.arange(raw.field.shape[0]) * raw.field_every * dt, field_x=track.node_x.copy(),
-            field_w=raw.field, all_sleeper_x=track.sleeper_x.copy(), R_static=r_static,
-            delta_dyn=delta_dyn(t, force[:, 2], r_static, s["dyn_window_length"] / V),
-            z_sl=z_sl(raw.rec[:, 0]), contact_loss=bool(np.any(force[1:] <= 0.0)),
-            n_dof=p.n_dof, n_steps=n_steps, wall_s=wall, setup_s=setup_s, dt=dt, warnings=m,
-            estimated_s=cost.seconds * n_steps / cost.total_steps, estimated_memory_MB=cost.bytes / 1e6,
-        )))
-    return out
+    out += [result(k, raw, wall) for k, (raw, wall) in enumerate(zip(raws, walls))]
