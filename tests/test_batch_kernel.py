@@ -337,3 +337,32 @@ def test_the_estimate_bounds_a_sweep_groups_memory():
         finally:
             tracemalloc.stop()
     assert peak <= cost.bytes
+
+
+def test_a_queue_holds_the_records_of_as_many_runs_as_lanes():
+    """simulate_each (a sweep's queue) of 16 speeds on 4 lanes holds the records of 4 runs at a
+    time: the memory traced during the call is within the estimate it is checked against (the 4
+    longest runs' records), which is below a quarter of the 16 runs' records plus the rest."""
+    import tracemalloc
+
+    from railviz.engine.cost import estimate_run
+    from railviz.engine.run import simulate_each, travel_length, with_train
+
+    speeds = list(np.linspace(250.0, 400.0, 16))
+    sc = with_train(railviz.load_scenario("aln668").with_overrides(SHORT))
+    steps = [run.n_steps_of(travel_length(sc), v / 3.6, sc.settings["dt"]) for v in speeds]
+    held, whole = estimate_run(sc, steps, held=4), estimate_run(sc, steps)
+    assert held.bytes < whole.bytes
+    got = []
+    with warnings.catch_warnings(), pytest.MonkeyPatch.context() as mp:
+        warnings.simplefilter("ignore", railviz.RailvizWarning)
+        mp.setattr(run, "lanes_balanced", lambda s: 4)
+        simulate_each(sc, speeds, lambda k, r: got.append(k))           # the 4 lanes compiled (not traced)
+        tracemalloc.start()
+        try:
+            simulate_each(sc, speeds, lambda k, r: got.append(k))
+            _, peak = tracemalloc.get_traced_memory()
+        finally:
+            tracemalloc.stop()
+    assert sorted(got) == sorted(2 * list(range(16)))
+    assert peak <= held.bytes

@@ -78,6 +78,34 @@ def test_interrupted_sweep_resumes(monkeypatch, tmp_path):
     assert (res.n_cached, res.n_computed) == (12, 8)
 
 
+def test_a_workers_rows_are_reported_as_their_runs_end(monkeypatch, tmp_path):
+    """On a pool of 2 threads, each worker's queue hands its rows over as its runs end: the cache
+    and progress see each row while its queue still runs (the fake queue waits, up to 30 s, for
+    each row it hands over to be in the cache, which happens only if it was reported)."""
+    import threading
+
+    seen = threading.Condition()
+
+    def progress(done, total):
+        with seen:
+            seen.notify_all()
+
+    reported = []
+
+    def rows(sc, speeds, limits=None, on_row=None):
+        for k, v in enumerate(speeds):
+            on_row(k, fake_row(sc, v))
+            with seen:
+                reported.append(seen.wait_for(lambda v=v: cache.get(v) is not None, timeout=30.0))
+        return [fake_row(sc, v) for v in speeds]
+
+    cache = RowCache(railviz.load_scenario("aln668"), tmp_path)
+    monkeypatch.setattr(runner, "compute_rows", rows)
+    res = railviz.sweep("aln668", [100.0 + 10 * k for k in range(8)], workers=2, pool="threads", cache_dir=tmp_path,
+                        refine=False, progress=progress)
+    assert len(res.rows) == 8 and len(reported) == 8 and all(reported)
+
+
 def test_cache_env_and_version(fake, tmp_path, monkeypatch):
     monkeypatch.setenv("RAILVIZ_CACHE", str(tmp_path / "env"))
     railviz.sweep("aln668", [100], workers=1, refine=False)
