@@ -366,3 +366,20 @@ def test_a_queue_holds_the_records_of_as_many_runs_as_lanes():
             tracemalloc.stop()
     assert sorted(got) == sorted(2 * list(range(16)))
     assert peak <= held.bytes
+
+
+def test_each_runs_profile_is_sampled_over_its_own_steps():
+    """A batch's profile grids (corrugation, irregularity, a flat): each run's samples for its own
+    steps (+2) equal those of the run sampled alone, bit for bit, and nothing is sampled beyond
+    (a sweep's short runs no longer pay for its longest run's samples)."""
+    from railviz.engine.run import with_train
+
+    over = {**SHORT, **CASES["irregularity"][1], **CASES["flat"][1]}
+    p = prepare(with_train(railviz.load_scenario("aln668").with_overrides(over)))
+    x0 = 1.0 + p.vehicle.wheel_offset - p.vehicle.wheel_offset[0]
+    speeds, steps = np.array([20.0, 35.0, 80.0]), np.array([400, 230, 100])
+    _, _, vals = p.excitation.sample(x0, speeds, p.settings["dt"], steps)
+    for b in range(3):
+        _, _, alone = p.excitation.sample(x0, speeds[b:b + 1], p.settings["dt"], steps[b:b + 1])
+        assert np.array_equal(vals[b, :, :steps[b] + 2], alone[0]) and np.any(alone[0] != 0.0)
+        assert not np.any(vals[b, :, steps[b] + 2:])

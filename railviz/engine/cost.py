@@ -177,6 +177,7 @@ def estimate_run(scenario, n_steps: list[int], n_recorded: int = 1, what: str = 
         return (steps + 1) * per_step + (steps // every + 1) * n_nodes * 8
 
     state = 8 * n_dof * 8 * len(n_steps)                                     # each run's start and end
+    state += len(n_steps) * N_WHEELS * cars * (longest + 2) * 8              # the profiles, the longest's length
     own = sum(run_bytes(s) for s in sorted(n_steps, reverse=True)[:held])
     pairs = 0 if held else sum(len(n_steps[k:k + 2]) * run_bytes(max(n_steps[k:k + 2]))
                                for k in range(0, len(n_steps), 2))

@@ -77,9 +77,11 @@ class Excitation:
     def sample(self, wheel_x0, speeds, dt: float, n_steps) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The kernel's profile grids: (x0 (B, nw), dx (B,), values (B, nw, S + 2)) with wheel i of
         problem b at x0[b, i] + k dx[b] at step k (dx = V dt; a standing problem gets dx = 1 and
-        a constant profile)."""
+        a constant profile).  S is the longest run's steps; problem b's values are those of its
+        own steps, k <= n_steps[b] + 1 (the kernel reads no further), zeros beyond."""
         wheel_x0 = np.asarray(wheel_x0, float)
         speeds = np.asarray(speeds, float)
+        steps = np.broadcast_to(np.asarray(n_steps, np.int64), speeds.shape)
         B, nw, S = speeds.size, wheel_x0.size, int(np.max(n_steps))
         x0 = np.tile(wheel_x0, (B, 1))
         dx = np.ones(B)
@@ -90,9 +92,10 @@ class Excitation:
                 vals[b] = self.at(wheel_x0)[:, None]
                 continue
             dx[b] = V * dt
+            own = max(0, int(steps[b])) + 2
             for i in range(nw):
-                x = wheel_x0[i] + V * k            # the kernel's wheel_x0[i] + speed * (step * dt)
-                vals[b, i] = self.rail(x) + self.wheel(i, x)
+                x = wheel_x0[i] + V * k[:own]      # the kernel's wheel_x0[i] + speed * (step * dt)
+                vals[b, i, :own] = self.rail(x) + self.wheel(i, x)
         return x0, dx, vals
 
 
