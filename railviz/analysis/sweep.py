@@ -207,7 +207,8 @@ def _corrugation_note(sc: Scenario, speeds) -> list:
 
 def _check_cost(scs, speeds, limits: Limits) -> None:
     """Refuse before running anything if the slowest run of a scenario exceeds the limits, or the
-    records of its largest batch-kernel group (at most GROUP runs, bounded by the GROUP slowest)."""
+    records a batch-kernel queue holds at once (those of its lanes: at most GROUP runs, bounded by
+    the GROUP slowest)."""
     from railviz.engine.run import estimate
 
     slowest = sorted(speeds)[:GROUP]

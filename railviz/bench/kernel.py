@@ -5,10 +5,11 @@ single-run kernel (``integrate_many``, today's path) and the batch kernel on one
 problem-DOF-steps per second of a batch of 8 speeds (240..275 km/h, different lengths) through
 the single-run kernel in pairs (the old sweep's path and its fastest use: 16 speeds in one call
 took 1.4x the CPU time of 8 pairs) and the batch kernel (8 lanes), and of 16 speeds (240..277.5 km/h) on 16
-lanes (a sweep group of 16: :data:`railviz.analysis.runner.GROUP`); the 83-speed sweep's wall time on
-2 workers (threads, no cache, no refinement) with the rows from pairs (the old path) and from the
-batch kernel.  Medians of alternated repeats (CPU time; the sweep's: wall time); the ratios old /
-new are the figures to quote.
+lanes (the widest: :data:`railviz.analysis.runner.GROUP`); the 83-speed sweep's wall time on 2
+workers (threads, no cache, no refinement) with the rows from pairs in groups of two neighbouring
+speeds (the old path) and from the batch kernel (one queue a worker, each lane taking the next run
+as its own ends), and its CPU time (both threads) per problem-DOF-step.  Medians of alternated
+repeats (CPU time; the sweep's: the least of two); the ratios old / new are the figures to quote.
 """
 from __future__ import annotations
 
@@ -69,9 +70,9 @@ def _sweep_wall(use_batch: bool, speeds) -> float:
     runner.compute_rows = _sweep_rows(use_batch)
     runner._groups = runner._groups if use_batch else _pair_groups
     try:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         sweep(SCENARIO, speeds, workers=2, pool="threads", cache=False, refine=False)
-        return time.perf_counter() - t
+        return time.perf_counter() - t, time.process_time() - c
     finally:
         runner.compute_rows, runner._groups = keep_fn, keep_groups
 
@@ -111,11 +112,17 @@ def run(quick: bool = False) -> dict:
                     "new_ns_per_problem_dof_step": t["new"] / work * 1e9,
                     "speedup_old_over_new": t["old"] / t["new"]}
     speeds = paper_speeds()[::4] if quick else paper_speeds()
-    walls = {"old": [], "new": []}
+    walls, cpus = {"old": [], "new": []}, {"old": [], "new": []}
     for _ in range(1 if quick else 2):
         for name, use in (("old", False), ("new", True)):
-            walls[name].append(_sweep_wall(use, speeds))
+            wall, cpu = _sweep_wall(use, speeds)
+            walls[name].append(wall)
+            cpus[name].append(cpu)
+    work = float(n * sum(_runs(p, x0, rec, speeds, travel)[1]))
     out["sweep_2_workers"] = {"n_speeds": len(speeds), "old_wall_s": min(walls["old"]),
                               "new_wall_s": min(walls["new"]),
-                              "speedup_old_over_new": min(walls["old"]) / min(walls["new"])}
+                              "speedup_old_over_new": min(walls["old"]) / min(walls["new"]),
+                              "old_cpu_s": min(cpus["old"]), "new_cpu_s": min(cpus["new"]),
+                              "old_ns_per_problem_dof_step": min(cpus["old"]) / work * 1e9,
+                              "new_ns_per_problem_dof_step": min(cpus["new"]) / work * 1e9}
     return out
