@@ -206,15 +206,14 @@ def _corrugation_note(sc: Scenario, speeds) -> list:
 
 
 def _check_cost(scs, speeds, limits: Limits) -> None:
-    """Refuse before running anything if the slowest run of a scenario exceeds the limits, or the
-    records a batch-kernel queue holds at once (those of its lanes: at most GROUP runs, bounded by
-    the GROUP slowest)."""
+    """Refuse before running anything if the slowest run of a scenario exceeds the limits, or what
+    a batch-kernel queue holds (bounded by: the records of the GROUP slowest runs, at most GROUP
+    lanes, and the start state and profiles of every speed)."""
     from railviz.engine.run import estimate
 
-    slowest = sorted(speeds)[:GROUP]
     for sc in scs:
-        estimate(sc, slowest).check(limits, "use a larger settings.dt, higher speeds or a shorter "
-                                             "settings.line_length")
+        estimate(sc, speeds, held=GROUP).check(limits, "use a larger settings.dt, higher speeds or a shorter "
+                                                       "settings.line_length")
 
 
 def _check_runs(base: Scenario, speeds, values, n_values: int | None, limits: Limits) -> None:

@@ -244,16 +244,18 @@ def _sleeper_indices(record_sleepers) -> list[int]:
     return [int(i) for i in items]
 
 
-def estimate(scenario, speeds_kmh, *, record_sleepers=(), batch: bool = False, **overrides) -> Cost:
+def estimate(scenario, speeds_kmh, *, record_sleepers=(), batch: bool = False, held: int | None = None,
+             **overrides) -> Cost:
     """The cost of ``simulate_many(scenario, speeds_kmh, batch=batch, ...)`` from the scenario alone
-    (nothing is assembled); raises the same UserErrors as the run would for bad values."""
+    (nothing is assembled; ``held``: of ``simulate_each``, records of at most ``held`` runs at a
+    time); raises the same UserErrors as the run would for bad values."""
     sc = with_train(load_scenario(scenario).with_overrides(overrides))
     speeds = [check_speed(v) for v in (speeds_kmh if isinstance(speeds_kmh, (list, tuple)) else [speeds_kmh])]
     travel = travel_length(sc)
     steps = [n_steps_of(travel, v / 3.6, sc.settings["dt"]) for v in speeds]
     n_rec = 1 + len(_sleeper_indices(record_sleepers))
     what = "the run" if len(steps) == 1 else f"the {len(steps)} runs"
-    return estimate_run(sc, steps, n_rec, what, batch=batch or len(steps) == 1)
+    return estimate_run(sc, steps, n_rec, what, batch=batch or len(steps) == 1 or held is not None, held=held)
 
 
 def corrugation_warning(settings: dict, speed_ms: float) -> str | None:
