@@ -35,7 +35,7 @@ DEFAULT_POOL = "threads"
 DEFAULT_WORKER_TIMEOUT_S = 300.0  # s a Dask sweep waits with no worker alive before it stops
 NO_WORKER_NOTE_S = 5.0    # s without a Dask worker before the sweep says so
 WORKER_POLL_S = 1.0       # s between two looks at the Dask cluster's workers
-ROW_POLL_S = 0.1          # s a local sweep waits for a row before it looks at its workers' groups
+ROW_POLL_S = 1.0          # s at most a local sweep waits for a row before it looks at its workers' queues
 
 
 def _limit_kw(limits) -> dict:
@@ -158,7 +158,8 @@ class _Stop:
             self.rows = self.context.Queue()
 
     def arrived(self, timeout: float) -> list:
-        """The rows sent, (group, k, row): waiting up to ``timeout`` s for the first."""
+        """The rows sent, (group, k, row), and None for each queue done: waiting up to ``timeout``
+        s for the first."""
         out = []
         try:
             out.append(self.rows.get(timeout=timeout))
@@ -399,9 +400,13 @@ def _run_rows(tasks, workers, pool, client, cache, cache_dir, progress, done_bef
         try:
             pending = {ex.submit(fn, tasks[g[0]][0], [tasks[i][1] for i in g], limits, n): n
                        for n, g in enumerate(groups)}
+            for f in pending:                # a queue done wakes the loop at once (None on the queue)
+                f.add_done_callback(lambda f: stop.rows.put(None))
             while pending:
-                for n, k, row in stop.arrived(ROW_POLL_S):
-                    take(groups[n][k], row)
+                for item in stop.arrived(ROW_POLL_S):
+                    if item is not None:
+                        n, k, row = item
+                        take(groups[n][k], row)
                 for f in [f for f in pending if f.done()]:
                     for i, row in zip(groups[pending.pop(f)], f.result()):
                         take(i, row)
