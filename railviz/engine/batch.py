@@ -6,6 +6,9 @@ speeds of a sweep side by side in SIMD lanes, each lane taking the next run when
 are slices of arrays shared by the batch, sized by its own steps.  Like ``integrate_many`` it
 calls the kernel in chunks of about CHUNK_S s of work (:class:`LaneBatch` keeps the lanes'
 state between them): Ctrl-C and :func:`railviz.engine.integrate.stop_when` are seen in between.
+``integrate_each`` hands each run over as it ends instead, the records holding as many runs as
+lanes (a sweep's queue: :func:`railviz.engine.run.simulate_each`).  The lanes' cost model
+(``LANE_STEP_COST``, ``lanes_balanced``) is :mod:`railviz.engine.cost`'s.
 """
 from __future__ import annotations
 
