@@ -156,6 +156,12 @@ class _Stop:
             self.context = process_context()
             self.process = self.context.Event()
             self.rows = self.context.Queue()
+            self.rows.cancel_join_thread()     # its feeder (the None of a queue done) never holds up an exit
+
+    def close(self) -> None:
+        """Once the pool is shut down: the multiprocessing queue's pipe and feeder closed."""
+        if self.process is not None:
+            self.rows.close()
 
     def arrived(self, timeout: float) -> list:
         """The rows sent, (group, k, row), and None for each queue done: waiting up to ``timeout``
@@ -415,6 +421,7 @@ def _run_rows(tasks, workers, pool, client, cache, cache_dir, progress, done_bef
             raise
         finally:
             ex.shutdown(wait=True, cancel_futures=True)
+            stop.close()
     return out
 
 
