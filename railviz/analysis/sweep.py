@@ -206,14 +206,14 @@ def _corrugation_note(sc: Scenario, speeds) -> list:
 
 
 def _check_cost(scs, speeds, limits: Limits) -> None:
-    """Refuse before running anything if the slowest run of a scenario exceeds the limits, or the
-    records of its largest batch-kernel group (at most GROUP runs, bounded by the GROUP slowest)."""
+    """Refuse before running anything if the slowest run of a scenario exceeds the limits, or what
+    a batch-kernel queue holds (bounded by: the records of the GROUP slowest runs, at most GROUP
+    lanes, and the start state and profiles of every speed)."""
     from railviz.engine.run import estimate
 
-    slowest = sorted(speeds)[:GROUP]
     for sc in scs:
-        estimate(sc, slowest).check(limits, "use a larger settings.dt, higher speeds or a shorter "
-                                             "settings.line_length")
+        estimate(sc, speeds, held=GROUP).check(limits, "use a larger settings.dt, higher speeds or a shorter "
+                                                       "settings.line_length")
 
 
 def _check_runs(base: Scenario, speeds, values, n_values: int | None, limits: Limits) -> None:
@@ -225,7 +225,7 @@ def _check_runs(base: Scenario, speeds, values, n_values: int | None, limits: Li
     n = len(speeds) * (n_values if known else len(values))
     if n > limits.max_speeds:
         more = "" if known else " or more"
-        seconds = estimate(base, speeds).seconds * n / len(speeds)
+        seconds = estimate(base, speeds, batch=True).seconds * n / len(speeds)
         raise CostError(f"grid: {len(speeds):,} speeds x {n // len(speeds):,}{more} values = {n:,}{more} runs, "
                         f"about {duration(seconds)}: more than max_speeds = {limits.max_speeds:,} runs; give "
                         f"fewer speeds or values, or raise the limit (--max-speeds, max_speeds=)")
