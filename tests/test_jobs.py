@@ -274,3 +274,32 @@ def test_jobs_see_the_interpreter_stopping_before_python_joins_the_pools():
             jobs.check_running()
     finally:
         jobs.STOPPING.clear()
+
+
+def test_a_button_outside_a_server_does_not_hold_back_the_job_it_waits_for():
+    """Outside a server (a notebook, a test) a button's callback (runtime.in_one_patch) waits for
+    the heavier job it starts (the sweep's "Run", the map's button: ``wait([job.future])``): a gate
+    held meanwhile would count as a pending live curve for the whole job, and each of its progress
+    reports and run chunks would pause LIVE_FIRST_S for a curve that never comes."""
+    from concurrent.futures import ThreadPoolExecutor, wait
+
+    from railviz.dashboard.jobs import LIVE, JobRegistry
+    from railviz.dashboard.runtime import in_one_patch, in_server
+
+    assert not in_server()
+    seen = []
+
+    def work(progress):
+        seen.append(LIVE.pending)
+        progress(1, 1)
+        return "done"
+    with ThreadPoolExecutor(1) as ex:
+        heavy = JobRegistry(ex, live=False)
+
+        def clicked():
+            job = heavy.get_or_start("sweep", work)
+            wait([job.future])
+            seen.append(job.future.result())
+        in_one_patch(clicked)()
+    assert seen == [0, "done"]
+    assert LIVE.pending == 0

@@ -16,6 +16,7 @@ import os
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from functools import cache
 
@@ -190,7 +191,7 @@ class _Held:
 
     def _change_event(self, doc) -> None:
         t0 = time.perf_counter()
-        with LIVE.gate(), hold(doc):      # the jobs it starts wait until it is handled (LiveFirst)
+        with _live_gate(doc), hold(doc):      # the jobs it starts wait until it is handled (LiveFirst)
             super()._change_event(doc)
         if TIMING:
             LOG.warning("railviz-timing browser change of %s held the event loop %.3f s (at=%.3f)",
@@ -207,9 +208,18 @@ def in_one_patch(fn):
     """``fn()`` (a button's callback; its event is not passed) under one document hold: every change it
     makes goes to the browser as one patch, and it is safe outside the document lock (:class:`_Held`)."""
     def run(*_):
-        with LIVE.gate(), hold():
+        with _live_gate(pn.state.curdoc), hold():
             fn()
     return run
+
+
+def _live_gate(doc):
+    """:meth:`LiveFirst.gate` in a server's session; outside one (Jupyter, tests) nothing: there the
+    handler itself waits for the jobs it starts (``wait([job.future])``), and a gate held meanwhile
+    made each of their progress reports and run chunks pause LIVE_FIRST_S for a curve never coming."""
+    if doc is not None and doc.session_context is not None:
+        return LIVE.gate()
+    return nullcontext()
 
 
 def notify(message: str, level: str = "error", duration: int = 8000) -> None:
