@@ -303,3 +303,9 @@ def test_a_button_outside_a_server_does_not_hold_back_the_job_it_waits_for():
         in_one_patch(clicked)()
     assert seen == [0, "done"]
     assert LIVE.pending == 0
+    from types import SimpleNamespace
+
+    from railviz.dashboard.runtime import _live_gate
+    with _live_gate(SimpleNamespace(session_context=object())):       # a server's session: the gate holds
+        assert LIVE.pending == 1
+    assert LIVE.pending == 0
