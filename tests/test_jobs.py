@@ -126,6 +126,11 @@ def test_heavier_jobs_wait_for_the_change_being_handled_and_the_curve_until_the_
     heavy.join(5)
     assert order == ["handled", "shown", "heavy"]
     assert gate.pending == 0
+    slow = gate.begin(max_s=5.0)                       # a slow curve: computed, then a hand-over bound
+    slow(after=0.1)
+    assert gate.pending == 1
+    time.sleep(0.3)
+    assert gate.pending == 0
     lost = gate.begin(max_s=0.1)                       # never ended: released by its time limit
     assert gate.pending == 1
     time.sleep(0.3)

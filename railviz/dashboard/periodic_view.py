@@ -21,8 +21,9 @@ from concurrent.futures import wait
 import panel as pn
 import param
 
-from railviz.dashboard.jobs import HANDOVER_GRACE_S, LIVE
+from railviz.dashboard.jobs import HANDOVER_GRACE_S, LIVE, LIVE_FIRST_S
 from railviz.dashboard.periodic import (
+    LIVE_TIMEOUT_S,
     MAP_N,
     NOT_MAP,
     NOT_PERIODIC,
@@ -112,8 +113,10 @@ class PeriodicView(pn.viewable.Viewer):
         for line in self.lines.values():
             line.set_dimmed(True)
         if in_server():
-            # pending for the heavier jobs until the page has it, not only while it is computed
-            end = LIVE.begin()
+            # pending for the heavier jobs until the page has it, not only while it is computed:
+            # however long the curve takes (bounded in its process), then at most LIVE_FIRST_S for
+            # the hand-over (a session gone never calls shown), then HANDOVER_GRACE_S once shown
+            end = LIVE.begin(max_s=LIVE_TIMEOUT_S + LIVE_FIRST_S)
 
             def shown(j):
                 try:
@@ -121,7 +124,11 @@ class PeriodicView(pn.viewable.Viewer):
                 finally:
                     end(HANDOVER_GRACE_S)
             show = on_session(shown)
-            job.future.add_done_callback(lambda _f, j=job: show(j))
+
+            def computed(_f, j=job):
+                end(LIVE_FIRST_S)
+                show(j)
+            job.future.add_done_callback(computed)
         else:
             wait([job.future])
             self._show(job)
