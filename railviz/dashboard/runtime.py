@@ -178,15 +178,19 @@ def after_warmup(timeout: float = 60.0) -> None:
 
 def in_server() -> bool:
     """True inside a ``panel serve`` session (a document with a session context)."""
-    doc = pn.state.curdoc
-    return bool(doc is not None and doc.session_context is not None)
+    return _served(pn.state.curdoc)
+
+
+def _served(doc) -> bool:
+    """Whether ``doc`` is a served session's document."""
+    return doc is not None and doc.session_context is not None
 
 
 def on_session(callback):
     """Wrap ``callback(*args)`` so that calling it from a worker thread runs it on this session's
     document (with its lock); if the session has gone, the call is dropped."""
     doc = pn.state.curdoc
-    if doc is None or doc.session_context is None:
+    if not _served(doc):
         return callback
 
     def call(*args):
@@ -253,9 +257,7 @@ def _live_gate(doc):
     """:meth:`LiveFirst.gate` in a server's session; outside one (Jupyter, tests) nothing: there the
     handler itself waits for the jobs it starts (``wait([job.future])``), and a gate held meanwhile
     made each of their progress reports and run chunks pause LIVE_FIRST_S for a curve never coming."""
-    if doc is not None and doc.session_context is not None:
-        return LIVE.gate()
-    return nullcontext()
+    return LIVE.gate() if _served(doc) else nullcontext()
 
 
 def notify(message: str, level: str = "error", duration: int = 8000) -> None:
