@@ -148,12 +148,13 @@ def test_the_lane_width_keeps_the_lanes_busy():
     """Runs alike in length fill the widest lanes; one long run among short ones (a 40 km/h run
     beside 250 km/h ones) would keep a wide batch stepping for idle lanes: a narrower width wins.
     The makespan is the kernel's refill rule (the next run to the lane that ends first)."""
-    assert batch.lane_makespan([9, 5, 4, 3, 1], 2) == 12            # lanes 9+3 and 5+4+1
-    assert batch.lane_makespan([9, 5, 4, 3, 1], 4) == 9
-    assert batch.lanes_balanced([10_000] * 16) == 16
-    assert batch.lanes_balanced([10_000] * 12) == 4              # 3 runs a lane: 4 lanes beat 8 with 4 idle
-    assert batch.lanes_balanced([66_000] + [10_000] * 7) <= 2
-    assert batch.lanes_balanced([1]) == 1
+    from railviz.engine import cost
+    assert cost.lane_makespan([9, 5, 4, 3, 1], 2) == 12            # lanes 9+3 and 5+4+1
+    assert cost.lane_makespan([9, 5, 4, 3, 1], 4) == 9
+    assert cost.lanes_balanced([10_000] * 16) == 16
+    assert cost.lanes_balanced([10_000] * 12) == 4              # 3 runs a lane: 4 lanes beat 8 with 4 idle
+    assert cost.lanes_balanced([66_000] + [10_000] * 7) <= 2
+    assert cost.lanes_balanced([1]) == 1
 
 
 def test_a_sweeps_queues_share_the_runs_out_so_the_lanes_end_together():

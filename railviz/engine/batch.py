@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from railviz.engine.cost import LANE_STEP_COST, lane_makespan, lanes_balanced  # noqa: F401 - kept here
 from railviz.engine.integrate import Prepared, Raw, check_stop, chunk_steps, diverged, start_state, vehicle_of
 from railviz.errors import SimulationError
 from railviz_kernels import newmark

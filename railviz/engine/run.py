@@ -11,8 +11,8 @@ import numpy as np
 
 from railviz.config.facts import check_speed
 from railviz.config.scenario import Scenario, load_scenario
-from railviz.engine.batch import RunDiverged, integrate_batch, integrate_each, lanes_balanced
-from railviz.engine.cost import Cost, CostError, Limits, estimate_run
+from railviz.engine.batch import RunDiverged, integrate_batch, integrate_each
+from railviz.engine.cost import Cost, CostError, Limits, estimate_run, lanes_balanced
 from railviz.engine.integrate import integrate_many, prepare
 from railviz.engine.metrics import annex_sleeper_position, delta_dyn, z_sl
 from railviz.errors import SimulationError, shown
