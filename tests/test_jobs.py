@@ -229,30 +229,6 @@ def test_a_heavier_jobs_progress_reports_wait_for_a_pending_live_curve():
     assert LIVE.pending == 0
 
 
-def test_the_heavier_pools_threads_run_at_a_lower_priority_and_the_live_curves_do_not():
-    """The heavier jobs' threads (runs, sweeps, receptances, ground analyses, maps) run at nice
-    HEAVIER_NICE above the process's (Linux, per thread), so that the browser, the event loop and
-    the live-curve process get the cores first; the live pool's threads and the caller keep theirs."""
-    import os
-    import sys
-    import threading
-
-    import pytest
-
-    from railviz.dashboard import runtime
-
-    if not sys.platform.startswith("linux"):
-        pytest.skip("per-thread priorities: Linux")
-    mine = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
-    heavy = runtime._heavier_pool(1, "test-heavy")
-    try:
-        got = heavy.submit(lambda: os.getpriority(os.PRIO_PROCESS, threading.get_native_id())).result(10)
-    finally:
-        heavy.shutdown()
-    assert got == min(19, mine + runtime.HEAVIER_NICE) > mine
-    assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == mine      # the caller's unchanged
-
-
 def test_a_stop_signalled_and_withdrawn_does_not_end_the_process(monkeypatch):
     """runtime.exit_when_stopped ends the process only if the stop still holds after the grace: a
     STOPPING set and cleared again (as the test below does) ended the whole pytest process 3 s later

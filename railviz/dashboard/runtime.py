@@ -73,13 +73,12 @@ def start(warm=None, live_in_process: bool = False) -> Runtime:
         from threadpoolctl import threadpool_limits
 
         threadpool_limits(limits=1, user_api="blas")
-        rt = Runtime(_heavier_pool(WORKERS, "railviz"), _heavier_pool(2, "railviz-job"),
-                     _heavier_pool(1, "railviz-ground"),
+        rt = Runtime(ThreadPoolExecutor(max_workers=WORKERS, thread_name_prefix="railviz"),
+                     ThreadPoolExecutor(max_workers=2, thread_name_prefix="railviz-job"),
+                     ThreadPoolExecutor(max_workers=1, thread_name_prefix="railviz-ground"),
                      ThreadPoolExecutor(max_workers=2, thread_name_prefix="railviz-live"),
-                     _heavier_pool(1, "railviz-map"))
+                     ThreadPoolExecutor(max_workers=1, thread_name_prefix="railviz-map"))
         rt.live_in_process = bool(live_in_process) and os.environ.get("RAILVIZ_LIVE_PROCESS", "1") != "0"
-        if rt.live_in_process:
-            _forkserver_at_normal_priority()
         if warm is None:
             rt.warmed.set()
         else:
@@ -93,41 +92,6 @@ def start(warm=None, live_in_process: bool = False) -> Runtime:
             threading.Thread(target=exit_when_stopped, name="railviz-exit", daemon=True).start()
         _RUNTIME = rt
         return rt
-
-
-HEAVIER_NICE = 10   # the heavier jobs' threads run this much above the server's nice value (Linux: per thread)
-
-
-def _heavier_pool(workers: int, name: str) -> ThreadPoolExecutor:
-    """A pool for the heavier jobs (runs, sweeps, receptances, ground analyses, maps) whose threads
-    run at nice :data:`HEAVIER_NICE`: on two cores shared with the browser, the event loop and the
-    live-curve process, their Python and NumPy sections (no progress report or chunk between which
-    they could pause) otherwise took the CPU the live curve needed (measured per process in the
-    0.5 s after a slider step: the server 0.7-1.0 of a core, the live curve's process 0.07-0.23)."""
-    return ThreadPoolExecutor(max_workers=workers, thread_name_prefix=name, initializer=_lower_priority)
-
-
-def _lower_priority() -> None:
-    """(A heavier pool thread's start.)  This thread only, HEAVIER_NICE above the nice it started
-    with (at most 19), where the OS allows it."""
-    try:
-        tid = threading.get_native_id()
-        os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + HEAVIER_NICE))
-    except (AttributeError, OSError):     # not Linux, or not allowed: the same priority as the rest
-        pass
-
-
-def _forkserver_at_normal_priority() -> None:
-    """Start multiprocessing's fork server now, from this thread (normal priority): the processes it
-    forks (the live-curve process, a sweep's workers) take its priority, and one started from a
-    heavier pool's thread would have given them HEAVIER_NICE, with no way back for a user who is
-    not root."""
-    from railviz.analysis.runner import process_context
-
-    if process_context().get_start_method() == "forkserver":
-        import multiprocessing.forkserver
-
-        multiprocessing.forkserver.ensure_running()
 
 
 STOP_GRACE_S = 3.0   # a stopped server's pools get this long to finish before the process exits
