@@ -523,15 +523,23 @@ def fake_row(scenario, v):
             "contact_force_min_kN": 40.0, "contact_loss": False, "wall_s": 0.0, "n_steps": 1}
 
 
+def fake_claim(speeds, run_queue=None) -> list[int]:
+    """The indices of ``speeds`` a stand-in for ``runner.compute_rows`` computes: all of them, or,
+    given a thread pool's shared queue (railviz.engine.batch.RunQueue), those it claims (the
+    speeds come longest run first: the queue's order); the others' rows are None."""
+    return list(range(len(speeds)) if run_queue is None else run_queue.claim(len(speeds)))
+
+
 @pytest.fixture
 def fake(monkeypatch):
     from railviz.analysis import runner
 
     calls = []
 
-    def rows(sc, speeds, limits=None, on_row=None):
-        calls.extend(speeds)
-        return [fake_row(sc, v) for v in speeds]
+    def rows(sc, speeds, limits=None, on_row=None, run_queue=None):
+        mine = fake_claim(speeds, run_queue)
+        calls.extend(speeds[k] for k in mine)
+        return [fake_row(sc, v) if k in mine else None for k, v in enumerate(speeds)]
 
     monkeypatch.setattr(runner, "compute_rows", rows)
     return calls

@@ -207,6 +207,81 @@ def test_lane_refill_each_run_as_it_ends(lanes, eleven):
             assert np.array_equal(getattr(old[k], key), got[k][key]), (k, key)
 
 
+def test_threads_sharing_one_queue_of_runs(eleven, monkeypatch):
+    """integrate_each on two threads sharing one RunQueue (2 lanes each), one thread slowed (a
+    pause before each of its kernel calls): every run is handed over once, by the thread that
+    claimed it, with the single-run kernel's records bit for bit, and the fast thread runs more
+    of the runs (queues fixed in advance would give each thread half of them)."""
+    import threading
+
+    p, x0, rec, speeds, steps = eleven
+    old = integrate_many(p, x0, speeds, steps, rec)
+    monkeypatch.setattr(batch, "chunk_steps", lambda *a: 20)
+    real = batch.LaneBatch.advance
+
+    def advance(self, max_steps):
+        if threading.current_thread().name == "slow":
+            threading.Event().wait(0.05)
+        return real(self, max_steps)
+
+    monkeypatch.setattr(batch.LaneBatch, "advance", advance)
+    queue = batch.RunQueue(2, len(speeds))
+    got, by = {}, {"slow": [], "fast": []}
+    lock = threading.Lock()
+
+    def work():
+        def done(k, raw):
+            with lock:
+                assert k not in got
+                got[k] = {key: getattr(raw, key).copy() for key in RECORDS}
+                by[threading.current_thread().name].append(k)
+
+        batch.integrate_each(p, x0, speeds, steps, rec, done, lanes=2, shared=queue)
+        assert sorted(queue.claimed_here()) == sorted(by[threading.current_thread().name])
+
+    threads = [threading.Thread(target=work, name=name) for name in by]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sorted(got) == list(range(len(speeds)))
+    assert len(by["fast"]) > len(by["slow"]) >= 1
+    for k in range(len(speeds)):
+        for key in RECORDS:
+            assert np.array_equal(getattr(old[k], key), got[k][key]), (k, key)
+
+
+def test_a_thread_pools_sweep_shares_each_scenarios_queue(monkeypatch):
+    """run_rows on two threads: a scenario's runs in one shared RunQueue (both threads given all of
+    them), another scenario's few runs in a queue of their own; the rows equal those of the serial
+    sweep (one queue, no sharing), each row reported once."""
+    a = railviz.load_scenario("aln668").with_overrides(SHORT)
+    b = railviz.load_scenario("manchester1").with_overrides(SHORT)
+    tasks = [(a, v) for v in (60.0, 80.0, 100.0, 120.0, 140.0, 160.0, 180.0, 200.0, 220.0)] + [(b, 90.0), (b, 150.0)]
+    made = []
+    real = runner._shared_queues
+
+    def spy(t, groups):
+        out = real(t, groups)
+        made.append(out)
+        return out
+
+    monkeypatch.setattr(runner, "_shared_queues", spy)
+    seen = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", railviz.RailvizWarning)
+        rows = runner.run_rows(tasks, workers=2, pool="threads", cache=False,
+                               progress=lambda done, total: seen.append(done))
+        serial = runner.run_rows(tasks, workers=1, cache=False)
+    (q1, q2, q3), = made
+    assert q1 is q2 and isinstance(q1, batch.RunQueue) and q3 is None
+    assert seen == list(range(len(tasks) + 1))
+    for row, ref in zip(rows, serial):
+        for key, value in row.items():
+            if key not in ("wall_s", "setup_s", "estimated_s"):        # times: not results
+                assert value == ref[key], key
+
+
 def test_lane_refill_in_a_sweeps_rows(monkeypatch):
     """compute_rows (a sweep's queue) on 2 lanes with a hanging-sleeper zone, a joint and two cars,
     runs of 40 to 340 km/h (one run as long as eight): each row handed to on_row as its run ends,

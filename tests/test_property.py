@@ -123,15 +123,16 @@ def test_grid_speeds_times_values_are_refused_or_run(n_speeds, n_values, max_spe
     """Any grid: refused with the run count before any run, or every run done (closed-form rows)."""
     from unittest import mock
 
-    from conftest import fake_row
+    from conftest import fake_claim, fake_row
 
     from railviz.analysis import runner
 
     calls = []
 
-    def rows(sc, speeds, limits=None, on_row=None):
-        calls.extend(speeds)
-        return [fake_row(sc, v) for v in speeds]
+    def rows(sc, speeds, limits=None, on_row=None, run_queue=None):
+        mine = fake_claim(speeds, run_queue)
+        calls.extend(speeds[k] for k in mine)
+        return [fake_row(sc, v) if k in mine else None for k, v in enumerate(speeds)]
 
     speeds = [100.0 + k for k in range(n_speeds)]
     values = [1e8 + 1e5 * k for k in range(n_values)]

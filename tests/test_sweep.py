@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import fake_row
+from conftest import fake_claim, fake_row
 
 import railviz
 from railviz.analysis import runner
@@ -92,12 +92,13 @@ def test_a_workers_rows_are_reported_as_their_runs_end(monkeypatch, tmp_path):
 
     reported = []
 
-    def rows(sc, speeds, limits=None, on_row=None):
-        for k, v in enumerate(speeds):
-            on_row(k, fake_row(sc, v))
+    def rows(sc, speeds, limits=None, on_row=None, run_queue=None):
+        mine = fake_claim(speeds, run_queue)
+        for k in mine:
+            on_row(k, fake_row(sc, speeds[k]))
             with seen:
-                reported.append(seen.wait_for(lambda v=v: cache.get(v) is not None, timeout=30.0))
-        return [fake_row(sc, v) for v in speeds]
+                reported.append(seen.wait_for(lambda v=speeds[k]: cache.get(v) is not None, timeout=30.0))
+        return [fake_row(sc, v) if k in mine else None for k, v in enumerate(speeds)]
 
     cache = RowCache(railviz.load_scenario("aln668"), tmp_path)
     monkeypatch.setattr(runner, "compute_rows", rows)

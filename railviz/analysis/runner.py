@@ -54,10 +54,12 @@ def compute_row(scenario, speed_kmh: float, limits=None) -> dict:
     return _row(s)
 
 
-def compute_rows(scenario, speeds_kmh, limits=None, on_row=None) -> list[dict]:
+def compute_rows(scenario, speeds_kmh, limits=None, on_row=None, run_queue=None) -> list[dict]:
     """Rows of several speeds of one scenario, integrated together by the batch kernel, each lane
     taking the next run as its own ends (see ``simulate_each``); ``on_row(k, row)`` is called with
-    each row (k: its index in ``speeds_kmh``) as its run ends."""
+    each row (k: its index in ``speeds_kmh``) as its run ends.  ``run_queue``: a
+    :class:`railviz.engine.batch.RunQueue` shared with other threads given the same speeds: only
+    the rows of the runs this thread claims are computed (the others stay None)."""
     from railviz.engine.run import simulate_each
 
     rows: list = [None] * len(speeds_kmh)
@@ -68,14 +70,16 @@ def compute_rows(scenario, speeds_kmh, limits=None, on_row=None) -> list[dict]:
             on_row(k, row)
 
     try:
-        simulate_each(scenario, speeds_kmh, lambda k, r: got(k, _row(r.summary())), **_limit_kw(limits))
+        simulate_each(scenario, speeds_kmh, lambda k, r: got(k, _row(r.summary())), run_queue=run_queue,
+                      **_limit_kw(limits))
     except SimulationError as exc:
         failed = getattr(exc, "index", None)           # a run that diverged (RunDiverged) names itself
-        if len(speeds_kmh) == 1 or failed is not None:
+        mine = range(len(speeds_kmh)) if run_queue is None else run_queue.claimed_here()
+        if len(speeds_kmh) == 1 or failed is not None or not mine:
             raise SimulationError(f"{scenario.name} at {speeds_kmh[failed or 0]:g} km/h: {exc}") from None
-        for k, v in enumerate(speeds_kmh):             # find which speed failed
+        for k in mine:                                 # find which speed failed
             if rows[k] is None:
-                got(k, compute_row(scenario, v, limits))
+                got(k, compute_row(scenario, speeds_kmh[k], limits))
     return rows
 
 
@@ -180,13 +184,13 @@ class _Stop:
             self.process.set()
 
 
-def _rows_until(stop, rows, scenario, speeds_kmh, limits=None, group=None) -> list[dict]:
+def _rows_until(stop, rows, scenario, speeds_kmh, limits=None, group=None, run_queue=None) -> list[dict]:
     """:func:`compute_rows` in a pool thread, stopping within a chunk of steps once ``stop`` is set;
-    each row also put on ``rows`` as (group, k, row) as its run ends."""
+    each row also put on ``rows`` as (group, k, row) as its run ends; ``run_queue`` as there."""
     from railviz.engine.integrate import stop_when
 
     with stop_when(stop):
-        return compute_rows(scenario, speeds_kmh, limits, lambda k, row: rows.put((group, k, row)))
+        return compute_rows(scenario, speeds_kmh, limits, lambda k, row: rows.put((group, k, row)), run_queue)
 
 
 _OUTBOX = None   # in a worker process: the parent's queue of rows (set by _worker_init)
@@ -403,9 +407,11 @@ def _run_rows(tasks, workers, pool, client, cache, cache_dir, progress, done_bef
         stop = _Stop(pool)
         ex, fn = _local_pool(pool, batch.workers, stop)
 
+        shared = _shared_queues(tasks, groups) if pool == "threads" else [None] * len(groups)
         try:
-            pending = {ex.submit(fn, tasks[g[0]][0], [tasks[i][1] for i in g], limits, n): n
-                       for n, g in enumerate(groups)}
+            pending = {ex.submit(fn, tasks[g[0]][0], [tasks[i][1] for i in g], limits, n,
+                                 *([] if q is None else [q])): n
+                       for n, (g, q) in enumerate(zip(groups, shared))}
             for f in pending:                # a queue done wakes the loop at once (None on the queue)
                 f.add_done_callback(lambda f: stop.rows.put(None))
             while pending:
@@ -415,7 +421,8 @@ def _run_rows(tasks, workers, pool, client, cache, cache_dir, progress, done_bef
                         take(groups[n][k], row)
                 for f in [f for f in pending if f.done()]:
                     for i, row in zip(groups[pending.pop(f)], f.result()):
-                        take(i, row)
+                        if row is not None:         # None: a run another thread of its shared queue ran
+                            take(i, row)
         except BaseException:               # Ctrl-C or a failed row: the running rows stop within a chunk
             stop.set()
             raise
@@ -434,25 +441,63 @@ def _groups(tasks, todo, workers: int) -> list[list[int]]:
     its queue).  A scenario's runs make min(workers, runs // 4) queues (at least one), shared
     out as the lanes of all of them, W each, would take the runs longest first (a run's steps go
     as 1 / speed): the queues end together.  W is the width of least estimated time
-    (:data:`railviz.engine.cost.LANE_STEP_COST`); the pool hands the queues to the workers."""
-    from railviz.engine.cost import LANE_STEP_COST, lane_makespan
-
-    by_scenario: dict = {}
-    for i in todo:
-        by_scenario.setdefault(tasks[i][0].digest(), []).append(i)
+    (:data:`railviz.engine.cost.LANE_STEP_COST`); the pool hands the queues to the workers.
+    (A thread pool shares each scenario's queues instead: :func:`_shared_queues`.)"""
     groups: list[list[int]] = []
-    for items in by_scenario.values():
-        k = max(1, min(workers, len(items) // 4))
-        steps = [round(1e9 / max(float(tasks[i][1]), 1e-6)) for i in items]
-        widths = [w for w in LANE_STEP_COST if k * w <= len(items)] or [1]
-        w = min(widths, key=lambda w: (lane_makespan(steps, k * w) * LANE_STEP_COST[w], -w))
+    for items in _by_scenario(tasks, todo):
+        k, w = _queue_shape(tasks, items, workers)
         ends, queues = [0] * (k * w), [[] for _ in range(k)]
-        for i, st in zip(items, steps):            # lane l is one of queue l % k's
+        for i, st in zip(items, _steps(tasks, items)):            # lane l is one of queue l % k's
             lane = ends.index(min(ends))
             ends[lane] += st
             queues[lane % k].append(i)
         groups += queues
     return groups
+
+
+def _shared_queues(tasks, groups) -> list:
+    """For a thread pool: each scenario's queues of :func:`_groups` made one queue that all of its
+    threads take their runs from (:class:`railviz.engine.batch.RunQueue`: each lane of each thread
+    claims the next run when it needs one, so the threads end together whatever their cores'
+    speeds).  Returns, per group, None (one queue of its own) or the RunQueue, the group's task
+    indices replaced in place by all of its scenario's (every thread is given the same runs)."""
+    from railviz.engine.batch import RunQueue
+
+    by: dict = {}
+    for n, g in enumerate(groups):
+        by.setdefault(tasks[g[0]][0].digest(), []).append(n)
+    shared: list = [None] * len(groups)
+    for ns in by.values():
+        if len(ns) < 2:
+            continue
+        items = sorted((i for n in ns for i in groups[n]), key=lambda i: tasks[i][1])
+        q = RunQueue(_queue_shape(tasks, items, len(ns))[1], len(items))
+        for n in ns:
+            groups[n][:] = items
+            shared[n] = q
+    return shared
+
+
+def _by_scenario(tasks, todo) -> list[list[int]]:
+    by: dict = {}
+    for i in todo:
+        by.setdefault(tasks[i][0].digest(), []).append(i)
+    return list(by.values())
+
+
+def _steps(tasks, items) -> list[int]:
+    """A run's steps go as 1 / speed (the same scenario: the same travel and dt)."""
+    return [round(1e9 / max(float(tasks[i][1]), 1e-6)) for i in items]
+
+
+def _queue_shape(tasks, items, workers: int) -> tuple[int, int]:
+    """(k queues, W lanes each) for a scenario's runs ``items`` (longest first) on ``workers``."""
+    from railviz.engine.cost import LANE_STEP_COST, lane_makespan
+
+    k = max(1, min(workers, len(items) // 4))
+    steps = _steps(tasks, items)
+    widths = [w for w in LANE_STEP_COST if k * w <= len(items)] or [1]
+    return k, min(widths, key=lambda w: (lane_makespan(steps, k * w) * LANE_STEP_COST[w], -w))
 
 
 def check_worker_timeout(value) -> float:

@@ -7,8 +7,10 @@ the single-run kernel in pairs (the old sweep's path and its fastest use: 16 spe
 took 1.4x the CPU time of 8 pairs) and the batch kernel (8 lanes), and of 16 speeds (240..277.5 km/h) on 16
 lanes (the widest: :data:`railviz.analysis.runner.GROUP`); the 83-speed sweep's wall time on 2
 workers (threads, no cache, no refinement) with the rows from pairs in groups of two neighbouring
-speeds (the old path) and from the batch kernel (one queue a worker, each lane taking the next run
-as its own ends), and its CPU time (both threads) per problem-DOF-step.  Medians of alternated
+speeds (the old path), from the batch kernel on queues fixed in advance (one a worker, each lane
+taking the next run of its queue as its own ends: ``fixed``) and on one queue the two workers
+share (each lane claiming the next run of the sweep: the new path), and its CPU time (both
+threads) per problem-DOF-step.  Medians of alternated
 repeats (CPU time; the sweep's: the least of two); the ratios old / new are the figures to quote.
 """
 from __future__ import annotations
@@ -62,19 +64,23 @@ def _pair_groups(tasks, todo, workers):
     return [todo[j:j + 2] for j in range(0, len(todo), 2)]
 
 
-def _sweep_wall(use_batch: bool, speeds) -> float:
+def _sweep_wall(path: str, speeds) -> float:
+    """(wall, CPU) [s] of the sweep on 2 threads by ``path``: "old" (pairs), "fixed" (the batch
+    kernel on a queue a worker) or "new" (the batch kernel on one shared queue)."""
     from railviz.analysis import runner
     from railviz.analysis.sweep import sweep
 
-    keep_fn, keep_groups = runner.compute_rows, runner._groups
-    runner.compute_rows = _sweep_rows(use_batch)
-    runner._groups = runner._groups if use_batch else _pair_groups
+    keep = runner.compute_rows, runner._groups, runner._shared_queues
+    runner.compute_rows = _sweep_rows(path != "old")
+    runner._groups = _pair_groups if path == "old" else runner._groups
+    if path != "new":
+        runner._shared_queues = lambda tasks, groups: [None] * len(groups)
     try:
         t, c = time.perf_counter(), time.process_time()
         sweep(SCENARIO, speeds, workers=2, pool="threads", cache=False, refine=False)
         return time.perf_counter() - t, time.process_time() - c
     finally:
-        runner.compute_rows, runner._groups = keep_fn, keep_groups
+        runner.compute_rows, runner._groups, runner._shared_queues = keep
 
 
 def run(quick: bool = False) -> dict:
@@ -112,17 +118,22 @@ def run(quick: bool = False) -> dict:
                     "new_ns_per_problem_dof_step": t["new"] / work * 1e9,
                     "speedup_old_over_new": t["old"] / t["new"]}
     speeds = paper_speeds()[::4] if quick else paper_speeds()
-    walls, cpus = {"old": [], "new": []}, {"old": [], "new": []}
+    paths = ("old", "fixed", "new")
+    walls, cpus = {k: [] for k in paths}, {k: [] for k in paths}
     for _ in range(1 if quick else 2):
-        for name, use in (("old", False), ("new", True)):
-            wall, cpu = _sweep_wall(use, speeds)
+        for name in paths:
+            wall, cpu = _sweep_wall(name, speeds)
             walls[name].append(wall)
             cpus[name].append(cpu)
     work = float(n * sum(_runs(p, x0, rec, speeds, travel)[1]))
-    out["sweep_2_workers"] = {"n_speeds": len(speeds), "old_wall_s": min(walls["old"]),
-                              "new_wall_s": min(walls["new"]),
-                              "speedup_old_over_new": min(walls["old"]) / min(walls["new"]),
-                              "old_cpu_s": min(cpus["old"]), "new_cpu_s": min(cpus["new"]),
-                              "old_ns_per_problem_dof_step": min(cpus["old"]) / work * 1e9,
-                              "new_ns_per_problem_dof_step": min(cpus["new"]) / work * 1e9}
+    sw = {"n_speeds": len(speeds)}
+    for name in paths:
+        sw[f"{name}_wall_s"] = min(walls[name])
+        sw[f"{name}_cpu_s"] = min(cpus[name])
+        sw[f"{name}_cores_used"] = min(cpus[name]) / min(walls[name])
+        sw[f"{name}_ns_per_problem_dof_step"] = min(cpus[name]) / work * 1e9
+    sw["speedup_old_over_new"] = sw["old_wall_s"] / sw["new_wall_s"]
+    sw["speedup_old_over_fixed"] = sw["old_wall_s"] / sw["fixed_wall_s"]
+    sw["speedup_fixed_over_new"] = sw["fixed_wall_s"] / sw["new_wall_s"]
+    out["sweep_2_workers"] = sw
     return out

@@ -348,17 +348,21 @@ def simulate_many(scenario, speeds_kmh, *, record_sleepers=(), max_steps=None, m
 
 
 def simulate_each(scenario, speeds_kmh, on_result, *, record_sleepers=(), max_steps=None, max_memory_gb=None,
-                  **overrides) -> None:
+                  run_queue=None, **overrides) -> None:
     """:func:`simulate_many` through the batch kernel, handing each run to ``on_result(k, result)``
     (k: its index in ``speeds_kmh``) as it ends: a lane whose run ended takes the next at once
     (longest runs first), and only the records of as many runs as lanes are held (the estimate
     checked against ``max_memory_gb`` counts those).  The result's arrays are views that the next
     run of its lane overwrites once ``on_result`` returns: copy what is kept.  ``wall_s``: the
-    batch's time so far, shared in proportion to the steps of the runs ended."""
-    _simulate(scenario, speeds_kmh, record_sleepers, max_steps, max_memory_gb, overrides, True, on_result)
+    batch's time so far, shared in proportion to the steps of the runs ended.  ``run_queue``: a
+    :class:`railviz.engine.batch.RunQueue` shared with other threads given the same speeds: this
+    call runs (and hands over) only the runs it claims from it, on its lane width."""
+    _simulate(scenario, speeds_kmh, record_sleepers, max_steps, max_memory_gb, overrides, True, on_result,
+              run_queue)
 
 
-def _simulate(scenario, speeds_kmh, record_sleepers, max_steps, max_memory_gb, overrides, batch, out):
+def _simulate(scenario, speeds_kmh, record_sleepers, max_steps, max_memory_gb, overrides, batch, out,
+              run_queue=None):
     """simulate_many (``out`` a list: the results appended) or simulate_each (``out`` its on_result)."""
     t_setup = time.perf_counter()
     limits = Limits.of(max_steps, max_memory_gb)
@@ -370,19 +374,19 @@ def _simulate(scenario, speeds_kmh, record_sleepers, max_steps, max_memory_gb, o
     travel = travel_length(sc)
     Vs = [v / 3.6 for v in speeds_kmh]
     steps = [n_steps_of(travel, V, dt) for V in Vs]
-    held = lanes_balanced(steps) if callable(out) else None
+    held = (lanes_balanced(steps) if run_queue is None else run_queue.lanes) if callable(out) else None
     cost = estimate_run(sc, steps, 1 + len(extra), "the run" if len(steps) == 1 else f"the {len(steps)} runs",
                         batch=batch or len(steps) == 1, held=held)
     hint = "use a larger settings.dt, a higher speed or a shorter settings.line_length"
     cost.check(limits, hint)
     try:
-        _simulate_checked(sc, speeds_kmh, extra, steps, cost, t_setup, batch, out)
+        _simulate_checked(sc, speeds_kmh, extra, steps, cost, t_setup, batch, out, run_queue)
     except MemoryError:              # within the limits given, beyond what this machine can allocate now
         raise CostError(f"{cost.describe()}: this machine could not allocate it (out of memory, within "
                         f"max_memory_gb = {limits.max_memory_gb:g}); {hint}") from None
 
 
-def _simulate_checked(sc, speeds_kmh, extra, steps, cost, t_setup, batch, out) -> None:
+def _simulate_checked(sc, speeds_kmh, extra, steps, cost, t_setup, batch, out, run_queue=None) -> None:
     """:func:`_simulate` once its values and cost are checked."""
     s, dt = sc.settings, sc.settings["dt"]
     Vs = [v / 3.6 for v in speeds_kmh]
@@ -431,7 +435,7 @@ def _simulate_checked(sc, speeds_kmh, extra, steps, cost, t_setup, batch, out) -
             out(k, result(k, raw, (time.perf_counter() - t0) * steps[k] / ended[0]))
 
         integrate_each(p, wheel_x0, Vs, steps, rec_dof, done, field_every=cost.field_every,
-                       lanes=lanes_balanced(steps))
+                       lanes=lanes_balanced(steps) if run_queue is None else run_queue.lanes, shared=run_queue)
         return
     raws, walls = [], []
     lanes = batch or len(Vs) == 1            # one run: the batch kernel on one lane (same results, faster)
