@@ -459,3 +459,30 @@ def test_each_runs_profile_is_sampled_over_its_own_steps():
         _, _, alone = p.excitation.sample(x0, speeds[b:b + 1], p.settings["dt"], steps[b:b + 1])
         assert np.array_equal(vals[b, :, :steps[b] + 2], alone[0]) and np.any(alone[0] != 0.0)
         assert not np.any(vals[b, :, steps[b] + 2:])
+
+
+def test_a_start_filled_run_by_run_equals_the_whole_start():
+    """start_state(later=True) (a shared queue's start: each run's rates and profiles filled by
+    the thread that claims it, in any order, from two threads) equals start_state made at once,
+    bit for bit, with a corrugation, an irregularity, a flat and a standing run."""
+    import threading
+
+    from railviz.engine.run import with_train
+
+    over = {**SHORT, **CASES["irregularity"][1], **CASES["flat"][1]}
+    p = prepare(with_train(railviz.load_scenario("aln668").with_overrides(over)))
+    x0 = 1.0 + p.vehicle.wheel_offset - p.vehicle.wheel_offset[0]
+    speeds, steps = np.array([20.0, 35.0, 0.0, 80.0, 50.0]), np.array([400, 230, 50, 100, 160])
+    whole = integrate.start_state(p, x0, speeds, steps)
+    later = integrate.start_state(p, x0, speeds, steps, later=True)
+    assert list(later.filled) == [True, False, False, False, False]
+    assert not np.any(later.motion.prof[3]) and not np.any(later.state.v[3])
+    threads = [threading.Thread(target=lambda runs=runs: [later.fill(b) for b in runs]) for runs in ([4, 1], [3, 2, 0])]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for part in ("motion", "state"):
+        for a, b in zip(getattr(whole, part), getattr(later, part)):
+            assert np.array_equal(a, b), part
+    assert np.any(whole.state.v[1]) and np.any(whole.motion.prof[3])

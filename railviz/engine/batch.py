@@ -49,8 +49,8 @@ class RunQueue:
     claimed, longest first, so the threads end together whatever their cores' speeds (queues
     fixed in advance left the faster core idle for the last 10-20 % of a sweep).  Every batch is
     given the same runs in the same order; their start (:func:`start_state`: static equilibrium,
-    rates, profiles) is computed once, by the first batch, and shared: a run's rows of it are
-    read and written only by the batch that claimed it.  ``lanes``: every batch's lane width;
+    rates, profiles) is shared: the static part computed once, by the first batch, and each
+    run's rows by the batch that claims it, which alone reads and writes them.  ``lanes``: every batch's lane width;
     ``n_runs``: how many runs each is given."""
 
     def __init__(self, lanes: int, n_runs: int):
@@ -62,12 +62,13 @@ class RunQueue:
         self.order: list[int] | None = None            # the runs' indices as their caller gave them (integrate_each)
 
     def start(self, p: Prepared, wheel_x0, speeds, n_steps):
-        """The runs' :func:`start_state` (computed by the first caller; the others wait for it)."""
+        """The runs' :func:`start_state`, each run's own part still to fill (:meth:`Start.fill`: by
+        its claimer); computed by the first caller, the others wait for it."""
         with self._lock:
             if self._start is None:
                 if len(n_steps) != self.owner.size:
                     raise ValueError(f"{len(n_steps)} runs given to a RunQueue of {self.owner.size}")
-                self._start = start_state(p, wheel_x0, speeds, n_steps)
+                self._start = start_state(p, wheel_x0, speeds, n_steps, later=True)
             elif not np.array_equal(self._start.motion.n_steps, n_steps):
                 raise ValueError("the batches of one RunQueue must be given the same runs")
             return self._start
@@ -129,6 +130,8 @@ class LaneBatch:
             got = shared.claim(max(1, int(regions)))
             held = np.arange(got.start, got.stop)
             self._skip(0, got.start if len(got) else B)
+            for b in held:
+                st.fill(b)
         start, frame_start = np.zeros(B + 1, np.int64), np.zeros(B + 1, np.int64)
         start[held], frame_start[held] = offsets(steps[held] + 1)[:-1], offsets(steps[held] // field_every + 1)[:-1]
         self.start, self.frame_start = start, frame_start
@@ -145,6 +148,7 @@ class LaneBatch:
         self._lanes = lane_state(self.lanes, n, nv, nw, nw + sup.stiffness.size)
         self._lanes.queue[1] = held[-1] + 1 if held.size else B
         motion = st.motion if shared is None else st.motion._replace(n_steps=steps)
+        self._fill = st.fill
         self._args = (batch_track(fac, self.lanes), rail_elements(track), vehicle_of(p), motion,
                       ExternalLoad(np.zeros(n), np.zeros(nv), np.zeros((B, 1))), st.state, self.records, sup,
                       self._lanes)
@@ -184,6 +188,7 @@ class LaneBatch:
                 if nxt == B:
                     q[1] = B
                     break
+                self._fill(nxt)
             old = self._free.pop()
             self.start[nxt], self.frame_start[nxt] = self.start[old], self.frame_start[old]
             self._first_rows(nxt)

@@ -132,11 +132,24 @@ class Start:
     uv: np.ndarray        # (nv,) static vehicle displacements
     F0: np.ndarray        # (nw,) static contact forces [N]
     d0: np.ndarray        # (nw,) static compressions [m]
+    filled: np.ndarray = None   # (B,) bool: the problems whose rates and profiles are in motion, state
+    _fill: tuple = None         # (profile(b), rates(b)) of start_state
+
+    def fill(self, b: int) -> None:
+        """Problem b's rates and profiles (start_state(..., later=True)): before it runs, by the
+        thread that runs it; the same values as if start_state had made them at once."""
+        if not self.filled[b]:
+            profile, rates = self._fill
+            profile(b)
+            rates(b)
+            self.filled[b] = True
 
 
-def start_state(p: Prepared, wheel_x0, speeds, n_steps) -> Start:
+def start_state(p: Prepared, wheel_x0, speeds, n_steps, later: bool = False) -> Start:
     """Static equilibrium at ``wheel_x0`` [m], moving with each of ``speeds`` [m/s] (the static
-    state carried along: no start transient), and the profiles each wheel will see."""
+    state carried along: no start transient), and the profiles each wheel will see.  ``later``:
+    only problem 0's rates and profiles now (the static state starts from its profile), each
+    other's when :meth:`Start.fill` is called for it (in the thread that runs it)."""
     s, track, fac, vm = p.settings, p.track, p.factored, p.vehicle
     dt, kh = s["dt"], s["hertz_coefficient"]
     wheel_x0 = np.asarray(wheel_x0, float)
@@ -147,7 +160,7 @@ def start_state(p: Prepared, wheel_x0, speeds, n_steps) -> Start:
     for w, *_ in exc.flats:
         if not 0 <= w < wheel_x0.size:
             raise SimulationError(f"excitation.flat_wheel = {w + 1} is not allowed: must be 1..{wheel_x0.size}")
-    prof_x0, prof_dx, prof = exc.sample(wheel_x0, speeds, float(dt), steps)
+    prof_x0, prof_dx, prof = exc.sample(wheel_x0, speeds, float(dt), steps, runs=[0] if later else None)
     rough0 = prof[0, :, 0].copy()                # the heights at t = 0 (the same for every problem)
     ut, uv, F0, d0 = static_state(track, vm, wheel_x0, kh, rough0, fac.static_lu)
     sd, bd = track.hang_dofs
@@ -157,12 +170,23 @@ def start_state(p: Prepared, wheel_x0, speeds, n_steps) -> Start:
     bowl, mass_lu = None, None                   # the same at every speed: once for the B runs
     if np.any(speeds != 0.0):
         bowl, mass_lu = static_bowl(track, vm, wheel_x0, kh, rough0, fac.static_lu), sla.splu(track.M.tocsc())
-    for b, V in enumerate(speeds):
-        v[b], a[b], vv[b], av[b] = moving_start(track, vm, wheel_x0, float(V), kh, s, fac.static_lu, rough0, bowl,
-                                                mass_lu)
+    solving = threading.Lock()                   # one SuperLU solve at a time (fill from several threads)
+
+    def rates(b: int) -> None:
+        with solving:
+            v[b], a[b], vv[b], av[b] = moving_start(track, vm, wheel_x0, float(speeds[b]), kh, s, fac.static_lu,
+                                                    rough0, bowl, mass_lu)
+
+    def profile(b: int) -> None:
+        exc.sample_run(wheel_x0, float(speeds[b]), float(dt), int(steps[b]), prof_dx, prof, b)
+
+    for b in range(B if not later else min(B, 1)):
+        rates(b)
     delta = np.tile(np.r_[d0, closure0], (B, 1))
     motion = Motion(wheel_x0, speeds, float(dt), steps, float(kh), prof_x0, prof_dx, prof, 1.0)
-    return Start(motion, State(u, v, a, uvv, vv, av, delta), ut, uv, F0, d0)
+    filled = np.zeros(B, bool)
+    filled[:B if not later else min(B, 1)] = True
+    return Start(motion, State(u, v, a, uvv, vv, av, delta), ut, uv, F0, d0, filled, (profile, rates))
 
 
 def vehicle_of(p: Prepared) -> Vehicle:

@@ -74,11 +74,12 @@ class Excitation:
         out += [("wheel flat", length) for _, length, _, _ in self.flats]
         return out
 
-    def sample(self, wheel_x0, speeds, dt: float, n_steps) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def sample(self, wheel_x0, speeds, dt: float, n_steps, runs=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The kernel's profile grids: (x0 (B, nw), dx (B,), values (B, nw, S + 2)) with wheel i of
         problem b at x0[b, i] + k dx[b] at step k (dx = V dt; a standing problem gets dx = 1 and
         a constant profile).  S is the longest run's steps; problem b's values are those of its
-        own steps, k <= n_steps[b] + 1 (the kernel reads no further), zeros beyond."""
+        own steps, k <= n_steps[b] + 1 (the kernel reads no further), zeros beyond.  ``runs``:
+        the problems sampled now (default all; the others later by :meth:`sample_run`)."""
         wheel_x0 = np.asarray(wheel_x0, float)
         speeds = np.asarray(speeds, float)
         steps = np.broadcast_to(np.asarray(n_steps, np.int64), speeds.shape)
@@ -86,17 +87,21 @@ class Excitation:
         x0 = np.tile(wheel_x0, (B, 1))
         dx = np.ones(B)
         vals = np.zeros((B, nw, S + 2))
-        k = np.arange(S + 2) * dt
-        for b, V in enumerate(speeds):
-            if V == 0.0:
-                vals[b] = self.at(wheel_x0)[:, None]
-                continue
-            dx[b] = V * dt
-            own = max(0, int(steps[b])) + 2
-            for i in range(nw):
-                x = wheel_x0[i] + V * k[:own]      # the kernel's wheel_x0[i] + speed * (step * dt)
-                vals[b, i, :own] = self.rail(x) + self.wheel(i, x)
+        for b in range(B) if runs is None else runs:
+            self.sample_run(wheel_x0, float(speeds[b]), dt, int(steps[b]), dx, vals, b)
         return x0, dx, vals
+
+    def sample_run(self, wheel_x0, V: float, dt: float, n_steps: int, dx: np.ndarray, vals: np.ndarray, b: int):
+        """Problem b's entries of :meth:`sample`'s dx and values, at speed ``V`` [m/s] for ``n_steps``."""
+        if V == 0.0:
+            vals[b] = self.at(wheel_x0)[:, None]
+            return
+        dx[b] = V * dt
+        own = max(0, n_steps) + 2
+        k = np.arange(own) * dt
+        for i in range(wheel_x0.size):
+            x = wheel_x0[i] + V * k                 # the kernel's wheel_x0[i] + speed * (step * dt)
+            vals[b, i, :own] = self.rail(x) + self.wheel(i, x)
 
 
 MAX_REACH_WORK = 2e7     # grid points x rim offsets of one wheel_reach (about 0.1 s)
