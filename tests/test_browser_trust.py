@@ -88,7 +88,7 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
     b.wait_notices(("the dashboard has one (light) theme",
                     "link: Ballast stiffness k_b = " + HOSTILE,
                     "link: Track class = " + HOSTILE,
-                    "link: Speed V = 1e+06 km/h is outside the allowed range 40 to 450 km/h",
+                    "link: Speed V = 1e6 km/h is outside the allowed range 40 to 450 km/h",
                     "link: Time step dt = nan refused: must be a finite number",
                     "link: Rail elements per sleeper bay = inf refused",
                     "link: Pad stiffness k_p = -5 MN/m is outside the allowed range 20 to 600 MN/m",

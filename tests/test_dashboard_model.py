@@ -95,11 +95,11 @@ def test_browser_cannot_name_a_file_or_code():
 
 def test_refused_link_values_are_named_on_one_short_line():
     """A link's 'rail_head=flat%0Ax' (a newline in the value) and a seed of 1e300 are refused, each
-    in one line: the value quoted (its newline escaped), the huge number as 1e+300, not 301 digits."""
+    in one line: the value quoted (its newline escaped), the huge number as typed, not its 301 digits."""
     m = SessionModel()
     msgs = m.apply_state({"rail_head": "flat\nx", "irregularity_seed": "1e300", "track_variation": "hanging\r"})
     assert len(msgs) == 3 and all("\n" not in x and "\r" not in x and len(x) < 200 for x in msgs), msgs
-    assert "'flat\\nx' refused" in msgs[0] and "1e+300 is outside the allowed range 0 to 99" in msgs[1]
+    assert "'flat\\nx' refused" in msgs[0] and "= 1e300 is outside the allowed range 0 to 99" in msgs[1]
     assert (m.rail_head, m.irregularity_seed, m.track_variation) == ("none", 1, "uniform")
 
 

@@ -248,10 +248,12 @@ def test_rail_head_train_and_track_from_a_link_round_trip_and_old_links_still_wo
     msgs = bad.apply_state({"rail_head": "crack", "irregularity_class": "fra9", "irregularity_seed": "1.5",
                             "cars": "9", "track_variation": "bridge"})
     assert len(msgs) == 5
-    for want in ("Irregularity or defect = crack refused: must be one of none, random, joint, squat, flat; "
-                 "in effect: none",
-                 "Track class = fra9 refused: must be one of fra1, fra2, fra3, fra4, fra5, "
-                 "fra6, ger-low, ger-high; in effect: German, low interference",
+    for want in ("Irregularity or defect = crack refused: must be one of none, \"random irregularity\" (random), "
+                 "\"dipped joint\" (joint), squat, \"wheel flat\" (flat); in effect: none",
+                 "Track class = fra9 refused: must be one of "
+                 + ", ".join(f'"FRA class {k}" (fra{k})' for k in range(1, 7))
+                 + ', "German, low interference" (ger-low), "German, high interference" (ger-high); '
+                 "in effect: German, low interference",
                  "Seed of the random profile = 1.5 refused: must be a whole number",
                  "Cars = 9 is outside the allowed range 1 to 5; in effect: 1",
                  "Track variation = bridge refused: must be one of uniform, soft spot, hanging sleepers, transition"):
@@ -307,8 +309,41 @@ def test_empty_long_and_negative_zero_values_are_named_readably():
     assert any(x.startswith("Vehicle = '' refused") for x in msgs), msgs
     assert any(x.startswith("Speed V = 111") and "too long (70,000 characters" in x and len(x) < 200
                for x in msgs), msgs
-    assert any(x.startswith("Time step dt = 0 s is outside") for x in msgs), msgs
-    assert not any("-0" in x for x in msgs), msgs
+    assert any(x.startswith("Time step dt = -0 s is outside") for x in msgs), msgs   # as typed
+    assert not any("e0" in x for x in msgs), msgs                                   # not "-0e0"
+
+
+def test_refusals_read_as_the_page_and_the_user_write_values():
+    """A refused number is echoed as typed ("-5", not "-5e0"); a check box is on or off (not
+    Python's True); a choice is named by the label the page shows, and that label is accepted."""
+    from railviz.dashboard.controls import Controls
+    from railviz.dashboard.export import settings_rows
+
+    c = Controls(model=SessionModel())
+    c.widgets["dt"].value = "-5"                                  # typed into the dt box
+    assert c.refused == "Time step dt = -5 s is outside the allowed range 1e-6 to 5e-4 s; in effect: 6e-5 s"
+    assert c.widgets["dt"].value == "6e-5"
+    m = SessionModel()
+    msgs = m.apply_state({"speed_kmh": "1e6", "pad_stiffness": "172", "irregularity_seed": "-5", "cars": "7"})
+    assert msgs == ["Speed V = 1e6 km/h is outside the allowed range 40 to 450 km/h; in effect: 250 km/h",
+                    "Pad stiffness k_p = 172 MN/m is not on the slider's 5 MN/m grid: set to 170 MN/m",
+                    "Seed of the random profile = -5 is outside the allowed range 0 to 99; in effect: 1",
+                    "Cars = 7 is outside the allowed range 1 to 5; in effect: 1"]
+    assert m.check("dt", -5.0)[1].startswith("Time step dt = -5 s is outside")    # a number, not a string
+    assert m.check("dt", 2e-3)[1].startswith("Time step dt = 2e-3 s is outside")
+
+    msgs = m.apply_state({"smooth": "maybe", "refine": "2"})
+    assert [x.split("; ")[-1] for x in msgs] == ["in effect: on", "in effect: on"], msgs
+    assert all("must be on or off" in x and "True" not in x for x in msgs), msgs
+    assert describe_changes({"smooth": True}, {"smooth": False}) == "Smooth rail on → off"
+    assert dict(settings_rows({"refine": False}))["Refine around the peaks"] == "off"
+
+    msg = m.check("irregularity_class", "7")[1]
+    assert '"FRA class 1" (fra1)' in msg and '"German, low interference" (ger-low)' in msg, msg
+    assert m.check("vehicle", "x")[1].endswith('"Manchester type 1" (manchester1); in effect: ALN668')
+    assert m.apply_state({"irregularity_class": "FRA class 3", "rail_head": "wheel flat",
+                          "vehicle": "Manchester type 1"}) == []         # the labels as shown are taken
+    assert (m.irregularity_class, m.rail_head, m.vehicle) == ("fra3", "flat", "manchester1")
 
 
 def test_a_sweep_that_finishes_after_the_settings_changed_is_shown_as_theirs():

@@ -403,13 +403,14 @@ class SessionModel(param.Parameterized):
             return v, None
         if isinstance(p, param.Number) and p.bounds is not None:
             lo, hi = p.bounds
+            given = shown if isinstance(value, str) else format_value(key, v)    # as typed: "-5", not "-5e0"
             if not (lo <= v <= hi):
-                return None, (f"{name} = {format_value(key, v)}{unit} is outside the allowed range "
+                return None, (f"{name} = {given}{unit} is outside the allowed range "
                               f"{format_value(key, lo)} to {format_value(key, hi)}{unit}{effect}")
             if p.step and not isinstance(p, param.Integer):
                 s = _snap(v, p.step, lo)
                 if not math.isclose(s, v, rel_tol=1e-9, abs_tol=1e-12):
-                    return s, (f"{name} = {format_value(key, v)}{unit} is not on the slider's {p.step:g}{unit} grid: "
+                    return s, (f"{name} = {given}{unit} is not on the slider's {p.step:g}{unit} grid: "
                                f"set to {format_value(key, s)}{unit}")
                 v = s
         return v, None
@@ -545,7 +546,7 @@ def parse(p: param.Parameter, value):
         s = str(value).strip().lower()
         if s in _TRUE | _FALSE:
             return s in _TRUE
-        raise ValueError("must be true or false")
+        raise ValueError("must be on or off (or true/false, yes/no, 1/0)")
     if isinstance(p, param.Range):
         parts = value if isinstance(value, (list, tuple)) else str(value).replace(" ", "").split(",")
         if len(parts) != 2:
@@ -553,11 +554,14 @@ def parse(p: param.Parameter, value):
         a, b = (_number(x) for x in parts)
         return (int(a), int(b)) if a.is_integer() and b.is_integer() else (a, b)
     if isinstance(p, param.Selector):
-        objs = list(p.objects.values()) if isinstance(p.objects, dict) else list(p.objects)
-        for o in objs:
-            if str(o) == str(value).strip():
+        names = dict(p.names) or {str(o): o for o in p.objects}     # {the name the page shows: the value}
+        text = str(value).strip()
+        for o in names.values():                  # a value (a link's "fra1") first, then a name ("FRA class 1")
+            if str(o) == text:
                 return o
-        raise ValueError(f"must be one of {', '.join(str(o) for o in objs)}")
+        if text in names:
+            return names[text]
+        raise ValueError(f"must be one of {choices_text(names)}")
     if isinstance(p, param.Integer):
         x = _number(value)
         if not x.is_integer():
@@ -574,6 +578,12 @@ def parse(p: param.Parameter, value):
 PLAIN_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
 NOT_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.ASCII | re.IGNORECASE)
 MAX_VALUE_CHARS = 100     # a value from outside longer than this is refused before it is parsed
+
+
+def choices_text(names: dict) -> str:
+    """A selector's choices as its refusal lists them: each by the name the page shows, with the
+    value a link writes when that differs ('"FRA class 1" (fra1), ..., none, squat')."""
+    return ", ".join(str(o) if str(o) == n else f'"{n}" ({o})' for n, o in names.items())
 
 
 def _number(value) -> float:
@@ -613,8 +623,11 @@ def quoted(value) -> str:
 
 
 def format_value(key: str, v) -> str:
-    """A setting's value as the page shows it (dt in scientific notation, a choice by its name)."""
-    if key == "dt" and isinstance(v, (int, float)) and not isinstance(v, bool):
+    """A setting's value as the page shows it (dt in scientific notation, a choice by its name, a
+    check box on or off)."""
+    if isinstance(v, bool):
+        return "on" if v else "off"             # not Python's True/False
+    if key == "dt" and isinstance(v, (int, float)):
         return format_dt(v)
     names = getattr(SessionModel.param[key], "names", None) if key in CHOICE_NAMES else None
     if names:
@@ -626,13 +639,16 @@ def format_value(key: str, v) -> str:
     return str(v)
 
 
-CHOICE_NAMES = ("rail_head", "irregularity_class")     # choices shown by their names, not their values
+CHOICE_NAMES = ("vehicle", "rail_head", "irregularity_class")   # choices shown by their names, not their values
 
 
 def format_dt(v: float) -> str:
-    """6e-05 -> '6e-5', 5e-06 -> '5e-6', 1.5e-05 -> '1.5e-5'."""
+    """6e-05 -> '6e-5', 5e-06 -> '5e-6', 1.5e-05 -> '1.5e-5'; from 1 to 1e6 plain decimal
+    (-5 -> '-5', not '-5e0')."""
     if float(v) == 0.0:
         return "0"                       # not "-0e0" (a typed -0) or "0e0"
+    if 1 <= abs(float(v)) < 1e6:
+        return f"{float(v):g}"
     mant, ex = f"{float(v):.6e}".split("e")
     mant = mant.rstrip("0").rstrip(".")
     return f"{mant}e{int(ex)}"
