@@ -313,6 +313,26 @@ def test_empty_long_and_negative_zero_values_are_named_readably():
     assert not any("e0" in x for x in msgs), msgs                                   # not "-0e0"
 
 
+def test_a_shared_run_knows_whether_it_compiled_kernels(monkeypatch):
+    """The note "of it compiling" is decided by what the run did: a run that compiled a kernel is
+    recorded with the count and the time; the same run again (kernels ready) is not."""
+    from numba import njit
+
+    from railviz.dashboard import session
+
+    def fresh():                           # a new function each call: compiled on its first call
+        return njit(lambda x: x + 1.0)
+
+    kernel = fresh()
+    monkeypatch.setattr(session, "simulate", lambda sc, v: (kernel(v), v))
+    runs, sc = SharedRuns(), SessionModel().scenario()
+    runs.run(sc, 100.0)
+    key = runs.key(sc, 100.0)
+    assert runs.compiles[key].count == 1 and runs.compiles[key].seconds > 0
+    runs.run(sc, 105.0)                    # kernel compiled already: nothing recorded
+    assert runs.key(sc, 105.0) not in runs.compiles
+
+
 def test_refusals_read_as_the_page_and_the_user_write_values():
     """A refused number is echoed as typed ("-5", not "-5e0"); a check box is on or off (not
     Python's True); a choice is named by the label the page shows, and that label is accepted."""
@@ -451,13 +471,15 @@ def test_the_smaller_edges_of_the_page(monkeypatch):
     from railviz.dashboard.export import settings_rows
     from railviz.dashboard.passage import PassageView
     from railviz.figures.sweep import SweepFigure
+    from railviz_kernels.jit import KernelCompiles
 
     m = SessionModel(speed_kmh=FAST)
     about = AboutView(model=m)                         # before any result: every session value "not computed"
     assert all(c == NOT_COMPUTED for _, _, c in about.rows() if not c[0].isdigit()), about.rows()
     assert NO_PAPER_VALUE in {b for _, b, _ in about.rows()} and NO_PAPER_VALUE not in {c for *_, c in about.rows()}
-    monkeypatch.setattr(session.RUNS, "first", object())      # the process's first run was another one
+    assert SessionModel(speed_kmh=FAST - 5).run()              # the kernels compiled (or loaded) before
     assert m.run(), m.error
+    assert SessionModel.compiled_in(m.inputs()) is None       # m's run compiled nothing
     view = PassageView(model=m)
     assert not shown(view.spinner)
     view.loading(True)
@@ -472,10 +494,15 @@ def test_the_smaller_edges_of_the_page(monkeypatch):
     r_kn = m.result.R_static / 1e3
     assert any(item.label.value == f"R_static = {r_kn:.1f} kN" for item in f.legend.items)
     assert f.static_src.data["y"] == [r_kn, r_kn]
-    assert "first run" not in view.info.object
-    monkeypatch.setattr(session.RUNS, "first", m.result)
+    monkeypatch.setattr(session.RUNS, "first", m.result, raising=False)   # (what decided the note before)
     view._on_result()
-    assert "first run: its time includes compiling or loading the kernels" in view.info.object
+    assert "compiling" not in view.info.object, view.info.object
+    done = KernelCompiles()
+    done.count, done.seconds = 3, 12.34
+    monkeypatch.setitem(session.RUNS.compiles, SessionModel._run_key(m.inputs()), done)
+    view._on_result()
+    assert "computed in" in view.info.object and \
+        "(12.3 s of it compiling 3 kernel functions, which later runs reuse)" in view.info.object
     assert "quarter of a second" not in app.INTRO
 
     rows = dict(settings_rows(SessionModel().settings()))

@@ -14,7 +14,7 @@ from cachetools import LRUCache
 
 from railviz.dashboard.runtime import AFTER_LIVE_CURVE, HIDDEN, dimmed, held, in_server, show, shown
 from railviz.dashboard.safe import esc
-from railviz.dashboard.session import RUNS, SessionModel, describe_changes, describe_placement, vehicle_label
+from railviz.dashboard.session import SessionModel, describe_changes, describe_placement, vehicle_label
 from railviz.figures.passage import AXES, PassageFigure
 
 # the figures' source data of a run (envelopes, image), computed once for all sessions showing it
@@ -99,8 +99,9 @@ class PassageView(pn.viewable.Viewer):
         self.fmax.value = f"{v['fmax_kN']:.1f} kN"
         cars = res.contact_force.shape[1] // 4
         train = vehicle_label(res.scenario) if cars == 1 else f"{cars} × {vehicle_label(res.scenario)}"
-        first = (" (the server's first run: its time includes compiling or loading the kernels, once per "
-                 "server)") if res is RUNS.first else ""
+        compiled = SessionModel.compiled_in(shown) if shown is not None else None
+        first = (f" ({compiled.seconds:.1f} s of it compiling {compiled.count} kernel functions, which later "
+                 "runs reuse)" if compiled else "")
         notes = [esc(f"{train} at {res.speed_kmh:g} km/h: {res.n_steps} steps of {res.dt:g} s, "
                      f"{res.n_dof} DOF, computed in {res.wall_s:.2f} s{first}.")]
         placed = describe_placement(shown) if shown is not None else ""

@@ -49,6 +49,7 @@ from railviz.config.scenario import (
 from railviz.dashboard.jobs import LIVE
 from railviz.engine.run import Layout, Result, estimate, layout, simulate
 from railviz.errors import UserError
+from railviz_kernels.jit import compiles_in
 
 LOG = logging.getLogger("railviz.dashboard")
 BASE_SCENARIO = "aln668"        # the Table 1 track and the paper's settings; the vehicle is swapped
@@ -200,7 +201,7 @@ class SharedRuns:
         self._flight: dict = {}
         self._lock = threading.Lock()
         self.computed = 0          # runs actually computed (a test counts them)
-        self.first: Result | None = None   # the process's first run: its time includes loading the kernels
+        self.compiles: dict = {}   # key -> KernelCompiles of the runs that compiled kernels (their time includes it)
 
     @staticmethod
     def key(scenario: Scenario, speed_kmh: float) -> tuple:
@@ -240,7 +241,7 @@ class SharedRuns:
                     self._pinned[key] = res
             return res
         try:
-            with warnings.catch_warnings():
+            with warnings.catch_warnings(), compiles_in() as compiled:
                 warnings.simplefilter("ignore")          # the messages are kept in Result.warnings
                 res = simulate(scenario, float(speed_kmh))
         except BaseException as exc:
@@ -250,7 +251,10 @@ class SharedRuns:
             raise
         with self._lock:
             self.computed += 1
-            self.first = self.first or res
+            if compiled.count:
+                self.compiles[key] = compiled
+            else:
+                self.compiles.pop(key, None)
             (self._pinned if pin else self._lru)[key] = res
             self._flight.pop(key, None)
         fut.set_result(res)
@@ -495,6 +499,13 @@ class SessionModel(param.Parameterized):
             return RUNS.key(cls.scenario_for(inputs), cls.check_speed(inputs["speed_kmh"]))
         except UserError:
             return None
+
+    @classmethod
+    def compiled_in(cls, inputs: dict):
+        """The kernels the shared run of ``inputs`` compiled (``KernelCompiles``: its time includes
+        them), or None if it compiled none (they were compiled or loaded before it)."""
+        key = cls._run_key(inputs)
+        return None if key is None else RUNS.compiles.get(key)
 
     @classmethod
     def in_flight(cls, inputs: dict) -> Future | None:
