@@ -333,6 +333,50 @@ def test_a_shared_run_knows_whether_it_compiled_kernels(monkeypatch):
     assert runs.key(sc, 105.0) not in runs.compiles
 
 
+def test_a_refused_typed_dt_is_answered_once_and_set_back_in_the_browser(monkeypatch):
+    """What the browser sends for "-1e-5" typed into the dt box and Enter: the text (each key), the
+    change (Enter), then the Enter key's event with the text the box had.  Refused once (the Enter
+    event refused it again: a second notice, and the refused value sent to the browser and set back
+    a second time); the box's value and its typed text show the value in effect; once the change is
+    handled they are sent to the browser again, even if the Bokeh model holds them already."""
+    from types import SimpleNamespace
+
+    from bokeh.document import Document
+
+    from railviz.dashboard import controls, runtime
+
+    notes = []
+    monkeypatch.setattr(controls, "notify", notes.append)
+    c = controls.Controls(model=SessionModel())
+    w = c.widgets["dt"]
+    doc = Document()
+    model = w.get_root(doc)
+    doc.add_root(model)
+    model.value_input = "-1e-5"                 # the browser's changes, as Bokeh applies them
+    model.value = "-1e-5"
+    w._process_event(SimpleNamespace(event_name="enter-pressed", value_input="-1e-5"))
+    assert notes == ["Time step dt = -1e-5 s is outside the allowed range 1e-6 to 5e-4 s; in effect: 6e-5 s"]
+    assert (w.value, w.value_input, model.value, model.value_input) == ("6e-5",) * 4
+    model.value_input = "5e-6"                  # an Enter with the box's own text still sets it
+    w._process_event(SimpleNamespace(event_name="enter-pressed", value_input="5e-6"))
+    assert c.model.dt == 5e-6 and len(notes) == 1
+
+    sent = []
+    doc.on_change(lambda e: sent.append((e.attr, e.new)) if getattr(e, "model", None) is model else None)
+    runtime.resend(w, "value", "value_input")   # the model holds them: sent all the same
+    assert sent == [("value", "5e-6"), ("value_input", "5e-6")]
+    with monkeypatch.context() as mp:           # the model lost the widget's value (Panel not told)
+        mp.setattr(model, "_callbacks", {})
+        model.value = "-1e-5"
+    sent.clear()
+    runtime.resend(w, "value")
+    assert model.value == "5e-6" and sent[-1] == ("value", "5e-6")
+    monkeypatch.setattr(w, "_events", {"value": "2e-6"})    # a newer browser change waits: it is answered
+    sent.clear()
+    runtime.resend(w, "value")
+    assert sent == []
+
+
 def test_refusals_read_as_the_page_and_the_user_write_values():
     """A refused number is echoed as typed ("-5", not "-5e0"); a check box is on or off (not
     Python's True); a choice is named by the label the page shows, and that label is accepted."""

@@ -10,7 +10,9 @@ seed unless the rail head has a random irregularity.
 The time step is typed: a text box showing the value in scientific notation (6e-5).  What is
 typed goes through :meth:`SessionModel.apply_state` like a link's values: refused with a
 notification naming the input, the value and the allowed range (``1e-6`` to ``5e-4`` s, in the
-label too), and the box shows the value in effect again.  (A Bokeh number input would clamp a
+label too), and the box shows the value in effect again: set at once and sent to the browser again
+once the change is handled (:func:`~railviz.dashboard.runtime.resend`), and the Enter key's stale
+copy of the refused text is ignored (:class:`TypedInput`).  (A Bokeh number input would clamp a
 typed value to its bounds without a word, or show 5e-6 as 0.00001.)
 
 Every change made in the browser (a widget's value, a button) is applied under one document hold
@@ -26,7 +28,7 @@ from __future__ import annotations
 import panel as pn
 import param
 
-from railviz.dashboard.runtime import held, in_one_patch, notify
+from railviz.dashboard.runtime import held, in_one_patch, notify, on_session, resend
 from railviz.dashboard.session import APPLIES, RANDOM_BAND_M, SessionModel, format_dt
 
 SLIDERS = ("speed_kmh", "pad_stiffness", "ballast_stiffness", "corrugation_amplitude", "corrugation_wavelength",
@@ -34,6 +36,21 @@ SLIDERS = ("speed_kmh", "pad_stiffness", "ballast_stiffness", "corrugation_ampli
 SELECTS = ("vehicle", "rail_head", "irregularity_class", "track_variation")
 HEADING = dict(margin=(10, 5, 0, 5))
 NOTE = {"font-size": "12px", "opacity": "0.75"}
+
+
+class TypedInput(held(pn.widgets.TextInput)):
+    """A text box (held, :func:`~railviz.dashboard.runtime.held`) that ignores a stale Enter.
+
+    The browser sends a typed value twice: as the box's change (on Enter), then in the Enter key's
+    event, with the text the box had.  Panel sets the value again from the event's text: when the
+    change had been refused and the box set back, that was the refused text again, refused a second
+    time (a second notice) and sent to the browser and back.  An Enter whose text is not the box's
+    text now (the box was set back since) is ignored: its change has been handled."""
+
+    def _process_event(self, event) -> None:
+        if event.event_name == "enter-pressed" and event.value_input != self.value_input:
+            return
+        super()._process_event(event)
 
 
 class Controls(pn.viewable.Viewer):
@@ -71,9 +88,9 @@ class Controls(pn.viewable.Viewer):
     def _dt_input(self, **kw):
         """A text box for dt, in scientific notation, linked both ways to the model."""
         m, p = self.model, self.model.param.dt
-        w = held(pn.widgets.TextInput)(label=p.label, value=format_dt(m.dt), **kw)
+        w = TypedInput(label=p.label, value=format_dt(m.dt), value_input=format_dt(m.dt), **kw)
         w.param.watch(lambda e: self._typed("dt", w, e.new), "value")
-        m.param.watch(lambda e: setattr(w, "value", format_dt(e.new)), "dt")
+        m.param.watch(lambda e: w.param.update(value=format_dt(e.new), value_input=format_dt(e.new)), "dt")
         return w
 
     def _typed(self, key: str, widget, text: str) -> None:
@@ -83,7 +100,10 @@ class Controls(pn.viewable.Viewer):
         for msg in msgs:
             self.refused = msg
             notify(msg)
-        widget.value = format_dt(getattr(self.model, key))      # show the value in effect
+        shown = format_dt(getattr(self.model, key))              # show the value in effect:
+        widget.param.update(value=shown, value_input=shown)     # (the browser's typed text too)
+        if shown != text:                                        # and again once the change is handled
+            on_session(lambda: resend(widget, "value", "value_input"))()
 
     def __panel__(self):
         w = self.widgets

@@ -208,6 +208,28 @@ def held(cls: type) -> type:
     return type(f"Held{cls.__name__}", (_Held, cls), {})
 
 
+def resend(widget, *attrs: str) -> None:
+    """Send ``attrs`` of ``widget`` (a Panel widget) to the browser as the widget holds them, even
+    if its Bokeh model holds them already.  A value the server sets back (a refused typed value,
+    reset to the one in effect) while the browser's change is handled can fail to reach the browser
+    (Panel drops what it takes for the echo of the browser's change, a stale Enter event re-sends
+    the refused text): the box then shows what was refused.  Called after the change's handling
+    (:func:`on_session`, next tick); nothing if another change of the widget from the browser waits
+    (its own handling answers it).  The event goes to the browser only: Panel's change callbacks of
+    the model are not called (it is no change from the browser)."""
+    if widget._events:                     # a newer change from the browser waits (Panel's queue)
+        return
+    for model, _ in list(widget._models.values()):
+        want = widget._process_param_change({a: getattr(widget, a) for a in attrs})
+        stale = {a: v for a, v in want.items() if getattr(model, a) != v}
+        if stale:
+            model.update(**stale)          # the model lost the widget's value: it takes it again
+        doc = model.document
+        if doc is not None:
+            for a, v in want.items():
+                doc.callbacks.notify_change(model, a, v, v)
+
+
 def in_one_patch(fn):
     """``fn()`` (a button's callback; its event is not passed) under one document hold: every change it
     makes goes to the browser as one patch, and it is safe outside the document lock (:class:`_Held`)."""
