@@ -146,6 +146,8 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
             break
         b.pg.wait_for_timeout(100)
     assert box.input_value() == "6e-5"
+    # answered once: the Enter key's copy of the refused text is not refused again
+    assert sum("Time step dt = -1e-5 s" in n for n in b.notices()) <= 1, b.notices()
     b.pg.wait_for_timeout(500)
     assert b.text("rv-delta") == good
     assert "plots still show" not in b.pg.content()
