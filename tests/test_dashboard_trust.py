@@ -314,7 +314,7 @@ def test_empty_long_and_negative_zero_values_are_named_readably():
 
 
 def test_a_shared_run_knows_whether_it_compiled_kernels(monkeypatch):
-    """The note "of it compiling" is decided by what the run did: a run that compiled a kernel is
+    """The note "kernel functions compiled" is decided by what the run did: a run that compiled a kernel is
     recorded with the count and the time; the same run again (kernels ready) is not."""
     from numba import njit
 
@@ -540,13 +540,13 @@ def test_the_smaller_edges_of_the_page(monkeypatch):
     assert f.static_src.data["y"] == [r_kn, r_kn]
     monkeypatch.setattr(session.RUNS, "first", m.result, raising=False)   # (what decided the note before)
     view._on_result()
-    assert "compiling" not in view.info.object, view.info.object
+    assert "compil" not in view.info.object, view.info.object
     done = KernelCompiles()
     done.count, done.seconds = 3, 12.34
     monkeypatch.setitem(session.RUNS.compiles, SessionModel._run_key(m.inputs()), done)
     view._on_result()
     assert "computed in" in view.info.object and \
-        "(12.3 s of it compiling 3 kernel functions, which later runs reuse)" in view.info.object
+        "(3 kernel functions compiled for this run, 12.3 s; later runs reuse them)" in view.info.object
     assert "quarter of a second" not in app.INTRO
 
     rows = dict(settings_rows(SessionModel().settings()))

@@ -100,8 +100,8 @@ class PassageView(pn.viewable.Viewer):
         cars = res.contact_force.shape[1] // 4
         train = vehicle_label(res.scenario) if cars == 1 else f"{cars} × {vehicle_label(res.scenario)}"
         compiled = SessionModel.compiled_in(shown) if shown is not None else None
-        first = (f" ({compiled.seconds:.1f} s of it compiling {compiled.count} kernel functions, which later "
-                 "runs reuse)" if compiled else "")
+        first = (f" ({compiled.count} kernel functions compiled for this run, {compiled.seconds:.1f} s; later "
+                 "runs reuse them)" if compiled else "")
         notes = [esc(f"{train} at {res.speed_kmh:g} km/h: {res.n_steps} steps of {res.dt:g} s, "
                      f"{res.n_dof} DOF, computed in {res.wall_s:.2f} s{first}.")]
         placed = describe_placement(shown) if shown is not None else ""
