@@ -88,7 +88,7 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
     b.wait_notices(("the dashboard has one (light) theme",
                     "link: Ballast stiffness k_b = " + HOSTILE,
                     "link: Track class = " + HOSTILE,
-                    "link: Speed V = 1e+06 km/h is outside the allowed range 40 to 450 km/h",
+                    "link: Speed V = 1e6 km/h is outside the allowed range 40 to 450 km/h",
                     "link: Time step dt = nan refused: must be a finite number",
                     "link: Rail elements per sleeper bay = inf refused",
                     "link: Pad stiffness k_p = -5 MN/m is outside the allowed range 20 to 600 MN/m",
@@ -146,6 +146,8 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
             break
         b.pg.wait_for_timeout(100)
     assert box.input_value() == "6e-5"
+    # answered once: the Enter key's copy of the refused text is not refused again
+    assert sum("Time step dt = -1e-5 s" in n for n in b.notices()) <= 1, b.notices()
     b.pg.wait_for_timeout(500)
     assert b.text("rv-delta") == good
     assert "plots still show" not in b.pg.content()

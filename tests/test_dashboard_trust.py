@@ -248,10 +248,12 @@ def test_rail_head_train_and_track_from_a_link_round_trip_and_old_links_still_wo
     msgs = bad.apply_state({"rail_head": "crack", "irregularity_class": "fra9", "irregularity_seed": "1.5",
                             "cars": "9", "track_variation": "bridge"})
     assert len(msgs) == 5
-    for want in ("Irregularity or defect = crack refused: must be one of none, random, joint, squat, flat; "
-                 "in effect: none",
-                 "Track class = fra9 refused: must be one of fra1, fra2, fra3, fra4, fra5, "
-                 "fra6, ger-low, ger-high; in effect: German, low interference",
+    for want in ("Irregularity or defect = crack refused: must be one of none, \"random irregularity\" (random), "
+                 "\"dipped joint\" (joint), squat, \"wheel flat\" (flat); in effect: none",
+                 "Track class = fra9 refused: must be one of "
+                 + ", ".join(f'"FRA class {k}" (fra{k})' for k in range(1, 7))
+                 + ', "German, low interference" (ger-low), "German, high interference" (ger-high); '
+                 "in effect: German, low interference",
                  "Seed of the random profile = 1.5 refused: must be a whole number",
                  "Cars = 9 is outside the allowed range 1 to 5; in effect: 1",
                  "Track variation = bridge refused: must be one of uniform, soft spot, hanging sleepers, transition"):
@@ -307,8 +309,105 @@ def test_empty_long_and_negative_zero_values_are_named_readably():
     assert any(x.startswith("Vehicle = '' refused") for x in msgs), msgs
     assert any(x.startswith("Speed V = 111") and "too long (70,000 characters" in x and len(x) < 200
                for x in msgs), msgs
-    assert any(x.startswith("Time step dt = 0 s is outside") for x in msgs), msgs
-    assert not any("-0" in x for x in msgs), msgs
+    assert any(x.startswith("Time step dt = -0 s is outside") for x in msgs), msgs   # as typed
+    assert not any("e0" in x for x in msgs), msgs                                   # not "-0e0"
+
+
+def test_a_shared_run_knows_whether_it_compiled_kernels(monkeypatch):
+    """The note "kernel functions compiled" is decided by what the run did: a run that compiled a kernel is
+    recorded with the count and the time; the same run again (kernels ready) is not."""
+    from numba import njit
+
+    from railviz.dashboard import session
+
+    def fresh():                           # a new function each call: compiled on its first call
+        return njit(lambda x: x + 1.0)
+
+    kernel = fresh()
+    monkeypatch.setattr(session, "simulate", lambda sc, v: (kernel(v), v))
+    runs, sc = SharedRuns(), SessionModel().scenario()
+    runs.run(sc, 100.0)
+    key = runs.key(sc, 100.0)
+    assert runs.compiles[key].count == 1 and runs.compiles[key].seconds > 0
+    runs.run(sc, 105.0)                    # kernel compiled already: nothing recorded
+    assert runs.key(sc, 105.0) not in runs.compiles
+
+
+def test_a_refused_typed_dt_is_answered_once_and_set_back_in_the_browser(monkeypatch):
+    """What the browser sends for "-1e-5" typed into the dt box and Enter: the text (each key), the
+    change (Enter), then the Enter key's event with the text the box had.  Refused once (the Enter
+    event refused it again: a second notice, and the refused value sent to the browser and set back
+    a second time); the box's value and its typed text show the value in effect; once the change is
+    handled they are sent to the browser again, even if the Bokeh model holds them already."""
+    from types import SimpleNamespace
+
+    from bokeh.document import Document
+
+    from railviz.dashboard import controls, runtime
+
+    notes = []
+    monkeypatch.setattr(controls, "notify", notes.append)
+    c = controls.Controls(model=SessionModel())
+    w = c.widgets["dt"]
+    doc = Document()
+    model = w.get_root(doc)
+    doc.add_root(model)
+    model.value_input = "-1e-5"                 # the browser's changes, as Bokeh applies them
+    model.value = "-1e-5"
+    w._process_event(SimpleNamespace(event_name="enter-pressed", value_input="-1e-5"))
+    assert notes == ["Time step dt = -1e-5 s is outside the allowed range 1e-6 to 5e-4 s; in effect: 6e-5 s"]
+    assert (w.value, w.value_input, model.value, model.value_input) == ("6e-5",) * 4
+    model.value_input = "5e-6"                  # an Enter with the box's own text still sets it
+    w._process_event(SimpleNamespace(event_name="enter-pressed", value_input="5e-6"))
+    assert c.model.dt == 5e-6 and len(notes) == 1
+
+    sent = []
+    doc.on_change(lambda e: sent.append((e.attr, e.new)) if getattr(e, "model", None) is model else None)
+    runtime.resend(w, "value", "value_input")   # the model holds them: sent all the same
+    assert sent == [("value", "5e-6"), ("value_input", "5e-6")]
+    with monkeypatch.context() as mp:           # the model lost the widget's value (Panel not told)
+        mp.setattr(model, "_callbacks", {})
+        model.value = "-1e-5"
+    sent.clear()
+    runtime.resend(w, "value")
+    assert model.value == "5e-6" and sent[-1] == ("value", "5e-6")
+    monkeypatch.setattr(w, "_events", {"value": "2e-6"})    # a newer browser change waits: it is answered
+    sent.clear()
+    runtime.resend(w, "value")
+    assert sent == []
+
+
+def test_refusals_read_as_the_page_and_the_user_write_values():
+    """A refused number is echoed as typed ("-5", not "-5e0"); a check box is on or off (not
+    Python's True); a choice is named by the label the page shows, and that label is accepted."""
+    from railviz.dashboard.controls import Controls
+    from railviz.dashboard.export import settings_rows
+
+    c = Controls(model=SessionModel())
+    c.widgets["dt"].value = "-5"                                  # typed into the dt box
+    assert c.refused == "Time step dt = -5 s is outside the allowed range 1e-6 to 5e-4 s; in effect: 6e-5 s"
+    assert c.widgets["dt"].value == "6e-5"
+    m = SessionModel()
+    msgs = m.apply_state({"speed_kmh": "1e6", "pad_stiffness": "172", "irregularity_seed": "-5", "cars": "7"})
+    assert msgs == ["Speed V = 1e6 km/h is outside the allowed range 40 to 450 km/h; in effect: 250 km/h",
+                    "Pad stiffness k_p = 172 MN/m is not on the slider's 5 MN/m grid: set to 170 MN/m",
+                    "Seed of the random profile = -5 is outside the allowed range 0 to 99; in effect: 1",
+                    "Cars = 7 is outside the allowed range 1 to 5; in effect: 1"]
+    assert m.check("dt", -5.0)[1].startswith("Time step dt = -5 s is outside")    # a number, not a string
+    assert m.check("dt", 2e-3)[1].startswith("Time step dt = 2e-3 s is outside")
+
+    msgs = m.apply_state({"smooth": "maybe", "refine": "2"})
+    assert [x.split("; ")[-1] for x in msgs] == ["in effect: on", "in effect: on"], msgs
+    assert all("must be on or off" in x and "True" not in x for x in msgs), msgs
+    assert describe_changes({"smooth": True}, {"smooth": False}) == "Smooth rail on → off"
+    assert dict(settings_rows({"refine": False}))["Refine around the peaks"] == "off"
+
+    msg = m.check("irregularity_class", "7")[1]
+    assert '"FRA class 1" (fra1)' in msg and '"German, low interference" (ger-low)' in msg, msg
+    assert m.check("vehicle", "x")[1].endswith('"Manchester type 1" (manchester1); in effect: ALN668')
+    assert m.apply_state({"irregularity_class": "FRA class 3", "rail_head": "wheel flat",
+                          "vehicle": "Manchester type 1"}) == []         # the labels as shown are taken
+    assert (m.irregularity_class, m.rail_head, m.vehicle) == ("fra3", "flat", "manchester1")
 
 
 def test_a_sweep_that_finishes_after_the_settings_changed_is_shown_as_theirs():
@@ -416,13 +515,15 @@ def test_the_smaller_edges_of_the_page(monkeypatch):
     from railviz.dashboard.export import settings_rows
     from railviz.dashboard.passage import PassageView
     from railviz.figures.sweep import SweepFigure
+    from railviz_kernels.jit import KernelCompiles
 
     m = SessionModel(speed_kmh=FAST)
     about = AboutView(model=m)                         # before any result: every session value "not computed"
     assert all(c == NOT_COMPUTED for _, _, c in about.rows() if not c[0].isdigit()), about.rows()
     assert NO_PAPER_VALUE in {b for _, b, _ in about.rows()} and NO_PAPER_VALUE not in {c for *_, c in about.rows()}
-    monkeypatch.setattr(session.RUNS, "first", object())      # the process's first run was another one
+    assert SessionModel(speed_kmh=FAST - 5).run()              # the kernels compiled (or loaded) before
     assert m.run(), m.error
+    assert SessionModel.compiled_in(m.inputs()) is None       # m's run compiled nothing
     view = PassageView(model=m)
     assert not shown(view.spinner)
     view.loading(True)
@@ -437,10 +538,15 @@ def test_the_smaller_edges_of_the_page(monkeypatch):
     r_kn = m.result.R_static / 1e3
     assert any(item.label.value == f"R_static = {r_kn:.1f} kN" for item in f.legend.items)
     assert f.static_src.data["y"] == [r_kn, r_kn]
-    assert "first run" not in view.info.object
-    monkeypatch.setattr(session.RUNS, "first", m.result)
+    monkeypatch.setattr(session.RUNS, "first", m.result, raising=False)   # (what decided the note before)
     view._on_result()
-    assert "first run: its time includes compiling or loading the kernels" in view.info.object
+    assert "compil" not in view.info.object, view.info.object
+    done = KernelCompiles()
+    done.count, done.seconds = 3, 12.34
+    monkeypatch.setitem(session.RUNS.compiles, SessionModel._run_key(m.inputs()), done)
+    view._on_result()
+    assert "computed in" in view.info.object and \
+        "(3 kernel functions compiled for this run, 12.3 s; later runs reuse them)" in view.info.object
     assert "quarter of a second" not in app.INTRO
 
     rows = dict(settings_rows(SessionModel().settings()))

@@ -49,6 +49,7 @@ from railviz.config.scenario import (
 from railviz.dashboard.jobs import LIVE
 from railviz.engine.run import Layout, Result, estimate, layout, simulate
 from railviz.errors import UserError
+from railviz_kernels.jit import compiles_in
 
 LOG = logging.getLogger("railviz.dashboard")
 BASE_SCENARIO = "aln668"        # the Table 1 track and the paper's settings; the vehicle is swapped
@@ -200,7 +201,7 @@ class SharedRuns:
         self._flight: dict = {}
         self._lock = threading.Lock()
         self.computed = 0          # runs actually computed (a test counts them)
-        self.first: Result | None = None   # the process's first run: its time includes loading the kernels
+        self.compiles: dict = {}   # key -> KernelCompiles of the runs that compiled kernels (their time includes it)
 
     @staticmethod
     def key(scenario: Scenario, speed_kmh: float) -> tuple:
@@ -240,7 +241,7 @@ class SharedRuns:
                     self._pinned[key] = res
             return res
         try:
-            with warnings.catch_warnings():
+            with warnings.catch_warnings(), compiles_in() as compiled:
                 warnings.simplefilter("ignore")          # the messages are kept in Result.warnings
                 res = simulate(scenario, float(speed_kmh))
         except BaseException as exc:
@@ -250,7 +251,10 @@ class SharedRuns:
             raise
         with self._lock:
             self.computed += 1
-            self.first = self.first or res
+            if compiled.count:
+                self.compiles[key] = compiled
+            else:
+                self.compiles.pop(key, None)
             (self._pinned if pin else self._lru)[key] = res
             self._flight.pop(key, None)
         fut.set_result(res)
@@ -403,13 +407,14 @@ class SessionModel(param.Parameterized):
             return v, None
         if isinstance(p, param.Number) and p.bounds is not None:
             lo, hi = p.bounds
+            given = shown if isinstance(value, str) else format_value(key, v)    # as typed: "-5", not "-5e0"
             if not (lo <= v <= hi):
-                return None, (f"{name} = {format_value(key, v)}{unit} is outside the allowed range "
+                return None, (f"{name} = {given}{unit} is outside the allowed range "
                               f"{format_value(key, lo)} to {format_value(key, hi)}{unit}{effect}")
             if p.step and not isinstance(p, param.Integer):
                 s = _snap(v, p.step, lo)
                 if not math.isclose(s, v, rel_tol=1e-9, abs_tol=1e-12):
-                    return s, (f"{name} = {format_value(key, v)}{unit} is not on the slider's {p.step:g}{unit} grid: "
+                    return s, (f"{name} = {given}{unit} is not on the slider's {p.step:g}{unit} grid: "
                                f"set to {format_value(key, s)}{unit}")
                 v = s
         return v, None
@@ -496,6 +501,13 @@ class SessionModel(param.Parameterized):
             return None
 
     @classmethod
+    def compiled_in(cls, inputs: dict):
+        """The kernels the shared run of ``inputs`` compiled (``KernelCompiles``: its time includes
+        them), or None if it compiled none (they were compiled or loaded before it)."""
+        key = cls._run_key(inputs)
+        return None if key is None else RUNS.compiles.get(key)
+
+    @classmethod
     def in_flight(cls, inputs: dict) -> Future | None:
         """The future of the shared run of ``inputs`` if another session is computing it now."""
         key = cls._run_key(inputs)
@@ -545,7 +557,7 @@ def parse(p: param.Parameter, value):
         s = str(value).strip().lower()
         if s in _TRUE | _FALSE:
             return s in _TRUE
-        raise ValueError("must be true or false")
+        raise ValueError("must be on or off (or true/false, yes/no, 1/0)")
     if isinstance(p, param.Range):
         parts = value if isinstance(value, (list, tuple)) else str(value).replace(" ", "").split(",")
         if len(parts) != 2:
@@ -553,11 +565,14 @@ def parse(p: param.Parameter, value):
         a, b = (_number(x) for x in parts)
         return (int(a), int(b)) if a.is_integer() and b.is_integer() else (a, b)
     if isinstance(p, param.Selector):
-        objs = list(p.objects.values()) if isinstance(p.objects, dict) else list(p.objects)
-        for o in objs:
-            if str(o) == str(value).strip():
+        names = dict(p.names) or {str(o): o for o in p.objects}     # {the name the page shows: the value}
+        text = str(value).strip()
+        for o in names.values():                  # a value (a link's "fra1") first, then a name ("FRA class 1")
+            if str(o) == text:
                 return o
-        raise ValueError(f"must be one of {', '.join(str(o) for o in objs)}")
+        if text in names:
+            return names[text]
+        raise ValueError(f"must be one of {choices_text(names)}")
     if isinstance(p, param.Integer):
         x = _number(value)
         if not x.is_integer():
@@ -574,6 +589,12 @@ def parse(p: param.Parameter, value):
 PLAIN_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
 NOT_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.ASCII | re.IGNORECASE)
 MAX_VALUE_CHARS = 100     # a value from outside longer than this is refused before it is parsed
+
+
+def choices_text(names: dict) -> str:
+    """A selector's choices as its refusal lists them: each by the name the page shows, with the
+    value a link writes when that differs ('"FRA class 1" (fra1), ..., none, squat')."""
+    return ", ".join(str(o) if str(o) == n else f'"{n}" ({o})' for n, o in names.items())
 
 
 def _number(value) -> float:
@@ -613,8 +634,11 @@ def quoted(value) -> str:
 
 
 def format_value(key: str, v) -> str:
-    """A setting's value as the page shows it (dt in scientific notation, a choice by its name)."""
-    if key == "dt" and isinstance(v, (int, float)) and not isinstance(v, bool):
+    """A setting's value as the page shows it (dt in scientific notation, a choice by its name, a
+    check box on or off)."""
+    if isinstance(v, bool):
+        return "on" if v else "off"             # not Python's True/False
+    if key == "dt" and isinstance(v, (int, float)):
         return format_dt(v)
     names = getattr(SessionModel.param[key], "names", None) if key in CHOICE_NAMES else None
     if names:
@@ -626,13 +650,16 @@ def format_value(key: str, v) -> str:
     return str(v)
 
 
-CHOICE_NAMES = ("rail_head", "irregularity_class")     # choices shown by their names, not their values
+CHOICE_NAMES = ("vehicle", "rail_head", "irregularity_class")   # choices shown by their names, not their values
 
 
 def format_dt(v: float) -> str:
-    """6e-05 -> '6e-5', 5e-06 -> '5e-6', 1.5e-05 -> '1.5e-5'."""
+    """6e-05 -> '6e-5', 5e-06 -> '5e-6', 1.5e-05 -> '1.5e-5'; from 1 to 1e6 plain decimal
+    (-5 -> '-5', not '-5e0')."""
     if float(v) == 0.0:
         return "0"                       # not "-0e0" (a typed -0) or "0e0"
+    if 1 <= abs(float(v)) < 1e6:
+        return f"{float(v):g}"
     mant, ex = f"{float(v):.6e}".split("e")
     mant = mant.rstrip("0").rstrip(".")
     return f"{mant}e{int(ex)}"
