@@ -118,79 +118,115 @@ def wheel_receptance(K, M, C, wheel_dof, omega, out):
                 out[p, a, b] = complex(ar[wheel_dof[a], wheel_dof[b]], ai[wheel_dof[a], wheel_dof[b]]) if ok else np.nan
 
 
+HILL_RUN = 16      # the Hill matrix's points a run at most (each run computed as this many: a constant trip count)
+
+
+@jit(inline=True)
+def _hill_block(GT, n, tcol, mirrored, shift, dof, pos, wt, i0, i1, h, j0, e, blk, first):
+    """blk[u, l] (+)= the share of node pair (A, B) in the Hill matrix entries between the run
+    of receiver points i0 + u (i0 <= i0 + u < i1; node A = dof[i0, h] // 2 at lattice
+    coordinate pos[i0, h] - u, w and rotation weights wt[h], wt[h + 1]) and the run of source
+    points j0 + l (l < HILL_RUN; node B = dof[j0, e] // 2 at pos[j0, e] - l, weights wt[e], wt[e +
+    1]): w0 (v0 g_00 + v1 g_01) + w1 (v0 g_10 + v1 g_11) at offset pos[i0, h] - pos[j0, e] - u +
+    l, g_ab read from the kept blocks of :func:`hill_rail_matrix`'s ``GT`` (a mirrored pair
+    transposed, offset shifted, rotations' signs flipped: g(2A + a, 2B + b, eta) = s_a s_b g(2B'
+    + b, 2A' + a, eta - sigma M), s_a on w, s_b on v), the sums in the order of a direct
+    evaluation."""
+    A = dof[i0, h] // 2
+    B = dof[j0, e] // 2
+    w0 = wt[h, i0:i1]
+    w1 = wt[h + 1, i0:i1]
+    v0 = wt[e, j0:]
+    v1 = wt[e + 1, j0:]
+    t00 = tcol[A, B, 0]
+    t01 = tcol[A, B, 1]
+    t10 = tcol[A, B, 2]
+    t11 = tcol[A, B, 3]
+    sa = -1.0 if mirrored[A, B] else 1.0
+    k0 = pos[i0, h] - pos[j0, e] - shift[A, B]
+    for u in range(w0.shape[0]):
+        k = k0 - u
+        while k < 0:
+            k += n
+        while k >= n:
+            k -= n
+        g00 = GT[t00, k:]
+        g01 = GT[t01, k:]
+        g10 = GT[t10, k:]
+        g11 = GT[t11, k:]
+        a0 = w0[u]
+        a1 = sa * w1[u]
+        row = blk[u]
+        if first:
+            for l in range(HILL_RUN):
+                u1 = sa * v1[l]
+                row[l] = a0 * (v0[l] * g00[l] + u1 * g01[l]) + a1 * (v0[l] * g10[l] + u1 * g11[l])
+        else:
+            for l in range(HILL_RUN):
+                u1 = sa * v1[l]
+                row[l] += a0 * (v0[l] * g00[l] + u1 * g01[l]) + a1 * (v0[l] * g10[l] + u1 * g11[l])
+
+
 @jit
-def expand_mirror_pairs(G, pair, M, n_kept, col):
-    """The node pairs the bay's mirror symmetry did not keep, appended to the kept ones: G (n, 4
-    n_all) [m/N], node pair (A, B)'s 2 x 2 block of DOFs (w, rotation) at columns 4 pair[A, B, 0]
-    + (0, 1, 2, 3) (< n_kept) if pair[A, B, 1] == 0, otherwise rebuilt here from its mirror pair's
-    transposed, lattice offset shifted by pair[A, B, 2] M and the rotation's sign flipped:
-    g(2A + a, 2B + b, eta) = s_a s_b g(2B' + b, 2A' + a, eta - pair[A, B, 2] M), into the next
-    free 4 columns from n_kept on (pair (n_e, n_e, 3) int64).  col (n_e, n_e) int64: the first
-    column of each node pair's block, entry (a, b) at col + 2 a + b (the layout
-    :func:`hill_rail_matrix` reads)."""
-    n = G.shape[0]
+def hill_rail_matrix(GT, n, M, pair, pos, dof, weight, out):
+    """out[i, j] = sum_(d, e) weight[i, d] weight[j, e] g(dof[i, d], dof[j, e], (pos[i, d] - pos[j, e]) mod n).
+
+    g(a, b, eta): the track's moving-frame kernel on the lattice of n = N M offsets
+    (railviz.periodic.solve), kept up to the bay's mirror symmetry
+    (:meth:`railviz.model.bloch.BlochCell.mirror_pairs`): node pair (A, B)'s 2 x 2 block (w,
+    rotation) at rows 4 pair[A, B, 0] + (0, 1, 2, 3) of GT (n_kept, n + HILL_RUN) [m/N], offset
+    eta at column eta, the first HILL_RUN columns repeated after the n-th, if pair[A, B, 1] ==
+    0; otherwise it is read from its mirror pair's block: g(2A + a, 2B + b, eta) = s_a s_b g(2B'
+    + b, 2A' + a, eta - pair[A, B, 2] M), s = (1, -1) for (w, rotation).  For each collocation
+    point i (a wheel at a time sample) the 4 rail DOFs its contact point loads, as
+    :func:`contact_samples` lays them out: a node's w and rotation at d = 0, 1 and the next
+    node's at d = 2, 3 (pos[i, 1] = pos[i, 0], dof[i, 1] = dof[i, 0] + 1, the same for 2, 3),
+    each with its lattice coordinate ``pos`` (int64, 0 <= pos < n), bay DOF ``dof`` (int64, even
+    at d = 0, 2) and shape weight ``weight`` (each (n_pts, 4)).  The points come in runs
+    (consecutive points with the same DOFs, each one lattice step behind the last, at most
+    HILL_RUN long): between two runs the offsets are a Toeplitz block, each kernel row read
+    contiguously.  out (n_pts, n_pts) [m/N]."""
+    n_pts = pos.shape[0]
     n_e = pair.shape[0]
-    c = n_kept
+    tcol = np.empty((n_e, n_e, 4), np.int64)
+    mirrored = np.empty((n_e, n_e), np.bool_)
+    shift = np.empty((n_e, n_e), np.int64)
     for A in range(n_e):
         for B in range(n_e):
             t = 4 * pair[A, B, 0]
-            if pair[A, B, 1] == 0:
-                col[A, B] = t
-                continue
-            col[A, B] = c
-            shift = (pair[A, B, 2] * M) % n
-            for k in range(n):
-                kk = k - shift
-                if kk < 0:
-                    kk += n
-                G[k, c] = G[kk, t]
-                G[k, c + 1] = -G[kk, t + 2]
-                G[k, c + 2] = -G[kk, t + 1]
-                G[k, c + 3] = G[kk, t + 3]
-            c += 4
-
-
-@jit
-def hill_rail_matrix(G, col, pos, dof, weight, out):
-    """out[i, j] = sum_(d, e) weight[i, d] weight[j, e] g(dof[i, d], dof[j, e], (pos[i, d] - pos[j, e]) mod n).
-
-    g(a, b, eta): the track's moving-frame kernel on the lattice (railviz.periodic.solve), every
-    node pair, as :func:`expand_mirror_pairs` lays it out: G (n, n_col), g(2A + a, 2B + b, eta)
-    at [eta, col[A, B] + 2 a + b] (col (n_e, n_e) int64).  For each collocation point i (a wheel
-    at a time sample) the 4 rail DOFs its contact point loads, as :func:`contact_samples` lays
-    them out: a node's w and rotation at d = 0, 1 and the next node's at d = 2, 3 (pos[i, 1] =
-    pos[i, 0], dof[i, 1] = dof[i, 0] + 1, the same for 2, 3), each with its lattice coordinate
-    ``pos`` (int64, 0 <= pos < n), bay DOF ``dof`` (int64, even at d = 0, 2) and shape weight
-    ``weight`` (each (n_pts, 4)).  out (n_pts, n_pts) [m/N]."""
-    n = G.shape[0]
-    n_pts = pos.shape[0]
-    for i in range(n_pts):
-        p0 = pos[i, 0]
-        p2 = pos[i, 2]
-        A0 = dof[i, 0] // 2
-        A2 = dof[i, 2] // 2
-        w0 = weight[i, 0]
-        w1 = weight[i, 1]
-        w2 = weight[i, 2]
-        w3 = weight[i, 3]
-        for j in range(n_pts):
-            s = 0.0
-            for b in range(0, 4, 2):
-                B = dof[j, b] // 2
-                pb = pos[j, b]
-                v0 = weight[j, b]
-                v1 = weight[j, b + 1]
-                k = p0 - pb
-                if k < 0:
-                    k += n
-                c = col[A0, B]
-                s += w0 * (v0 * G[k, c] + v1 * G[k, c + 1]) + w1 * (v0 * G[k, c + 2] + v1 * G[k, c + 3])
-                k = p2 - pb
-                if k < 0:
-                    k += n
-                c = col[A2, B]
-                s += w2 * (v0 * G[k, c] + v1 * G[k, c + 1]) + w3 * (v0 * G[k, c + 2] + v1 * G[k, c + 3])
-            out[i, j] = s
+            mirrored[A, B] = pair[A, B, 1] != 0
+            shift[A, B] = pair[A, B, 2] * M
+            for ab in range(4):
+                # a mirrored block transposed: entry (a, b) at (b, a)
+                tcol[A, B, ab] = t + (2 * (ab % 2) + ab // 2 if mirrored[A, B] else ab)
+    wt = np.zeros((4, n_pts + HILL_RUN))
+    wt[:, :n_pts] = weight.T
+    blk = np.empty((HILL_RUN, HILL_RUN))
+    runs = np.empty(n_pts + 1, np.int64)
+    n_runs = 0
+    for j in range(n_pts):
+        same = n_runs > 0 and j - runs[n_runs - 1] < HILL_RUN
+        if same:
+            for d in range(4):
+                if dof[j, d] != dof[j - 1, d] or pos[j, d] != (pos[j - 1, d] - 1) % n:
+                    same = False
+        if not same:
+            runs[n_runs] = j
+            n_runs += 1
+    runs[n_runs] = n_pts
+    for I in range(n_runs):
+        i0 = runs[I]
+        i1 = runs[I + 1]
+        for J in range(n_runs):
+            j0 = runs[J]
+            j1 = runs[J + 1]
+            # the node pairs (A0, B0), (A2, B0), (A0, B2), (A2, B2) in turn
+            for c in range(4):
+                _hill_block(GT, n, tcol, mirrored, shift, dof, pos, wt, i0, i1, 2 * (c % 2), j0, 2 * (c // 2), blk,
+                            c == 0)
+            for u in range(i1 - i0):
+                for l in range(j1 - j0):
+                    out[i0 + u, j0 + l] = blk[u, l]
 
 
 @jit
@@ -269,14 +305,14 @@ def modal_gaps(lam, omega, n_classes, gaps, near):
 
 @jit
 def modal_support(X, n_classes, support, k_ref, rows, cols, out):
-    """out[b, t] = conj(D_b^-1)[rows[t], cols[t]] from the rail's part A_b^-1 = sum_k P_k / (lam_k
+    """out[t, b] = conj(D_b^-1)[rows[t], cols[t]] from the rail's part A_b^-1 = sum_k P_k / (lam_k
     - omega_b^2) and the support's rank-one remainder by Sherman-Morrison: D^-1 = A^-1 - c g g^H,
     g = A^-1 e0, c = delta / (1 + delta g_0), delta = support_b - k_ref (A Hermitian, g_0 real).
     X (N, 2 (n_out + m), n_p): for the lattice point b = r + n_classes p, X[r, t, p] + i X[r,
     n_out + m + t, p] = A_b^-1[rows[t], cols[t]] (t < n_out) and g_i at t = n_out + i (i < m):
     the modal sum of :func:`modal_gaps`' weights (one product per phase class; the points of a
     class contiguous, the work vectorised over them).  support (n,) complex [N/m], k_ref [N/m],
-    rows, cols (n_out,) int64, out (n, n_out) complex [m/N]."""
+    rows, cols (n_out,) int64, out (n_out, n) complex [m/N]."""
     n_out = rows.shape[0]
     m = X.shape[1] // 2 - n_out
     im = n_out + m
@@ -316,7 +352,7 @@ def modal_support(X, n_classes, support, k_ref, rows, cols, out):
             vr = ur[rows[t]]
             vi = ui[rows[t]]
             for p in range(n_r):
-                out[r + n_classes * p, t] = complex(ar[p] - (vr[p] * hr[p] + vi[p] * hi[p]),
+                out[t, r + n_classes * p] = complex(ar[p] - (vr[p] * hr[p] + vi[p] * hi[p]),
                                                     -(ai[p] - (vi[p] * hr[p] - vr[p] * hi[p])))
 
 
@@ -380,14 +416,14 @@ def lattice_source(pos, dof, weight, F, out):
 
 
 @jit
-def history_spectra(S, Yc, cols, factors, out):
-    """out[f, q] = conj(factors[f, q]) sum_r Yc[q, cols[r]] S[r, q]: the half spectra of the
+def history_spectra(S, YcT, rows, factors, out):
+    """out[f, q] = conj(factors[f, q]) sum_r YcT[rows[r], q] S[r, q]: the half spectra of the
     lattice's histories (railviz.periodic.solve.lattice_histories) from the source's S (n_r, nh)
-    and the conjugated row conj(Y_rq) = Yc[q, cols[r]] (Yc (nh, n_c) complex, cols (n_r,) int64),
-    factors (n_f, nh) complex, out (n_f, nh) complex."""
+    and the conjugated row conj(Y_rq) = YcT[rows[r], q] (YcT (n_c, nh) complex, rows (n_r,)
+    int64), factors (n_f, nh) complex, out (n_f, nh) complex."""
     for q in range(S.shape[1]):
         u = 0j
         for r in range(S.shape[0]):
-            u += Yc[q, cols[r]] * S[r, q]
+            u += YcT[rows[r], q] * S[r, q]
         for f in range(factors.shape[0]):
             out[f, q] = np.conj(factors[f, q]) * u

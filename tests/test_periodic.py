@@ -83,21 +83,23 @@ def test_the_modal_inverse_equals_numpys(case):
     theta, omega = -2 * np.pi * q / N, omega0 * q / N
     k_s = cell.support(theta, omega)[0]
     rows, cols = np.divmod(np.arange(cell.n_rail ** 2), cell.n_rail)
-    Zc = bloch_inverse_conj(cell, N, theta, omega, k_s, rows, cols).reshape(q.size, cell.n_rail, cell.n_rail)
+    ZcT = bloch_inverse_conj(cell, N, theta, omega, k_s, rows, cols).reshape(cell.n_rail, cell.n_rail, q.size)
     ref = np.linalg.inv(cell.dynamic_stiffness(theta, omega))
-    np.testing.assert_allclose(np.conj(Zc), ref, rtol=1e-9, atol=1e-11 * np.abs(ref).max())
+    np.testing.assert_allclose(np.moveaxis(np.conj(ZcT), -1, 0), ref, rtol=1e-9, atol=1e-11 * np.abs(ref).max())
 
 
-@pytest.mark.parametrize("n_e", [2, 4, 7])
-def test_the_kernel_kept_by_mirror_symmetry_is_the_whole_kernel(n_e):
+@pytest.mark.parametrize("n_e, M", [(2, 41), (4, 9), (7, 9)])
+def test_the_kernel_kept_by_mirror_symmetry_is_the_whole_kernel(n_e, M):
     """solve.track_kernel keeps the node pairs up to the bay's mirror symmetry: every entry it
     rebuilds (TrackKernel.full) against the inverse FFT of numpy.linalg.inv over the whole lattice,
-    and its rows (rail, sleeper) against numpy's row 0."""
+    and its rows (rail, sleeper) against numpy's row 0; the Hill matrix read from the kept blocks
+    (mirrored ones in place, the points in runs: 2 elements and 41 instants give runs longer than
+    HILL_RUN, split) against the sum over the whole kernel."""
     from railviz.periodic.solve import track_kernel
 
     sc = SC.with_overrides({"settings.elements_per_bay": n_e})
     cell = bloch_cell(sc.track, sc.settings)
-    N, M, v = 21, 9, 70.0
+    N, v = 21, 70.0
     n = N * M
     q = np.arange(n // 2 + 1)
     theta, omega = -2 * np.pi * q / N, 2 * np.pi * v / cell.bay * q / N
@@ -119,7 +121,7 @@ def test_the_kernel_kept_by_mirror_symmetry_is_the_whole_kernel(n_e):
     contact_samples(q0, M, n_e, cell.element_length, cell.phi, cell.EI, cell.kGA, pos, dof, wgt, cloc)
     pos %= n
     R = np.empty((n_pts, n_pts))
-    hill_rail_matrix(tk.G, tk.col, pos, dof, wgt, R)
+    hill_rail_matrix(tk.GT, n, M, tk.pair, pos, dof, wgt, R)
     k = (pos[:, None, :, None] - pos[None, :, None, :]) % n
     R_ref = np.einsum("id,je,ijde->ij", wgt, wgt, ref[k, dof[:, None, :, None], dof[None, :, None, :]])
     np.testing.assert_allclose(R, R_ref, rtol=0, atol=1e-10 * np.abs(R_ref).max())
@@ -316,7 +318,7 @@ def test_lattice_histories_and_the_collocation_system_equal_direct_sums():
     Y[:, 0] = Y[:, 0].real                                   # a real kernel's spectrum
     f = rng.standard_normal(n // 2 + 1) + 1j * rng.standard_normal(n // 2 + 1)
     f[0] = f[0].real
-    h1, h2 = lattice_histories(src, np.conj(Y).T.copy(), np.arange(n_r), 1.0, f)
+    h1, h2 = lattice_histories(src, np.conj(Y), np.arange(n_r), 1.0, f)
     for h, Yf in ((h1, Y), (h2, f * Y)):
         g = np.fft.irfft(Yf, n, axis=-1)                     # g_r(eta) = (1/n) sum_q Y_rq exp(-2 pi i q eta / n)
         g = g[:, (-np.arange(n)) % n]                        # ... with the sign convention of the docstring

@@ -48,10 +48,10 @@ from railviz.model.bloch import BlochCell, bloch_cell
 from railviz.model.coupled import hertz_stiffness
 from railviz.model.vehicle import VehicleModel, assemble_train
 from railviz_kernels.periodic import (
+    HILL_RUN,
     bloch_inverse,
     collocation_system,
     contact_samples,
-    expand_mirror_pairs,
     hill_rail_matrix,
     history_spectra,
     lattice_source,
@@ -279,17 +279,23 @@ def _upsample(x: np.ndarray, factor: int) -> np.ndarray:
 class TrackKernel(NamedTuple):
     """The track's side on the lattice of N bays x M instants (:func:`track_kernel`)."""
 
-    G: np.ndarray        # (N M, 4 n_e^2) real [m/N]: the moving-frame kernel, node pair (A, B)'s block at col[A, B]
-    col: np.ndarray      # (n_e, n_e) int64: g(2A + a, 2B + b, eta) at G[eta, col[A, B] + 2 a + b]
-    Zc: np.ndarray       # (N M // 2 + 1, 4 n_blk) complex [m/N]: conj(D^-1) at the kept entries (bloch_inverse_conj)
+    GT: np.ndarray       # (n_kept, N M + HILL_RUN) [m/N]: the kernel's kept entries, offset last (the first repeated)
+    pair: np.ndarray     # (n_e, n_e, 3) int64: node pair (A, B)'s kept block or its mirror's (BlochCell.mirror_pairs)
+    M: int               # instants per period
+    ZcT: np.ndarray      # (n_kept, N M // 2 + 1) complex [m/N]: conj(D^-1) at the kept entries (bloch_inverse_conj)
     row0: np.ndarray     # (n_r,) int64: where row 0 (the rail over the sleeper) is among them, column by column
     t_s: np.ndarray      # (N M // 2 + 1,) complex [-]: the sleeper's transfer factor (sleeper = t_s w0)
     t_b: np.ndarray      # (N M // 2 + 1,) complex [-]: the block's (block = t_b sleeper; the ground under it on a soil)
 
     @property
+    def n(self) -> int:
+        """N M, the lattice's offsets."""
+        return self.GT.shape[1] - HILL_RUN
+
+    @property
     def rail(self) -> np.ndarray:
         """(n_r, N M // 2 + 1) complex [m/N]: row 0 (the rail over the sleeper) of D^-1."""
-        return np.conj(self.Zc[:, self.row0]).T
+        return np.conj(self.ZcT[self.row0])
 
     @property
     def sleeper(self) -> np.ndarray:
@@ -302,18 +308,27 @@ class TrackKernel(NamedTuple):
         return self.t_b * self.t_s * self.rail
 
     def full(self) -> np.ndarray:
-        """G (N M, n_r, n_r) [m/N] with every entry, g(a, b, eta) at [eta, a, b]."""
-        n_e = self.col.shape[0]
-        c = self.col[:, None, :, None] + 2 * np.arange(2)[None, :, None, None] + np.arange(2)[None, None, None, :]
-        return self.G[:, c.reshape(2 * n_e, 2 * n_e)]
+        """G (N M, n_r, n_r) [m/N] with every entry, g(a, b, eta) at [eta, a, b] (the mirrored node
+        pairs rebuilt as :func:`railviz_kernels.periodic.hill_rail_matrix` reads them)."""
+        n, n_e = self.n, self.pair.shape[0]
+        G = np.empty((n, 2 * n_e, 2 * n_e))
+        sign = np.array([1.0, -1.0])
+        for A in range(n_e):
+            for B in range(n_e):
+                t, mirrored, sigma = self.pair[A, B]
+                blk = self.GT[4 * t:4 * t + 4, :n].reshape(2, 2, n)
+                if mirrored:
+                    blk = np.roll(blk.transpose(1, 0, 2), sigma * self.M, -1) * np.outer(sign, sign)[:, :, None]
+                G[:, 2 * A:2 * A + 2, 2 * B:2 * B + 2] = np.moveaxis(blk, -1, 0)
+        return G
 
 
 def track_kernel(cell: BlochCell, speed: float, N: int, M: int, ground=None, work=_fresh) -> TrackKernel:
     """The track's side on the lattice of N bays x M instants.  g(a, b, eta) is the rail DOFs'
     response at lattice offset eta (eta = cells x M - samples: the receiver's position minus the
     source's at emission, in 1/M bays) to a unit impulse series of the moving-frame period,
-    computed for the node pairs up to the bay's mirror symmetry and the others rebuilt from them
-    (:func:`railviz_kernels.periodic.expand_mirror_pairs`); the rows are those of the inverse
+    computed for the node pairs up to the bay's mirror symmetry (the others are read from them:
+    :func:`railviz_kernels.periodic.hill_rail_matrix`); the rows are those of the inverse
     dynamic stiffness at frequency q omega_0 / N, q >= 0 (the negative ones are their conjugates:
     D(-theta, -omega) = conj D(theta, omega)); ``ground`` a soil: the block's row is the ground
     surface under it.  ``work(name, shape, dtype)`` gives the arrays (default: new ones; the
@@ -323,16 +338,14 @@ def track_kernel(cell: BlochCell, speed: float, N: int, M: int, ground=None, wor
     omega = (2.0 * np.pi * speed / (cell.bay * N)) * q
     k_s, t_s, t_b = cell.support(theta, omega, ground)
     pair, rows, cols, row0 = cell.mirror_pairs()
-    Zc = bloch_inverse_conj(cell, N, theta, omega, k_s, rows, cols, work)
-    if not np.all(np.isfinite(Zc[:, 0])):
+    ZcT = bloch_inverse_conj(cell, N, theta, omega, k_s, rows, cols, work)
+    if not np.all(np.isfinite(ZcT[0])):
         raise PeriodicError(f"the periodic track is singular at {speed * 3.6:g} km/h (a resonance without damping)")
     # g[eta] = (1/n) sum_q Z_q exp(-2 pi i q eta / n) over all q: the inverse real FFT of conj(Z)
-    n_e = cell.n_elements
-    G = work("G", (n, 4 * n_e * n_e))
-    ducc0.fft.c2r(Zc, axes=(0,), lastsize=n, forward=False, inorm=2, out=G[:, :rows.size])
-    col = np.empty((n_e, n_e), np.int64)
-    expand_mirror_pairs(G, pair, M, rows.size, col)
-    return TrackKernel(G, col, Zc, row0, t_s, t_b)
+    GT = work("GT", (rows.size, n + HILL_RUN))
+    ducc0.fft.c2r(ZcT, axes=(1,), lastsize=n, forward=False, inorm=2, out=GT[:, :n])
+    GT[:, n:] = GT[:, :HILL_RUN]
+    return TrackKernel(GT, pair, M, ZcT, row0, t_s, t_b)
 
 
 @functools.lru_cache(maxsize=64)
@@ -346,7 +359,7 @@ def _lattice(N: int, M: int) -> tuple[np.ndarray, np.ndarray]:
 
 def bloch_inverse_conj(cell: BlochCell, N: int, theta: np.ndarray, omega: np.ndarray, k_s: np.ndarray,
                        rows: np.ndarray, cols: np.ndarray, work=_fresh) -> np.ndarray:
-    """conj(D^-1)[rows, cols] (n, n_out) [m/N] at the lattice points theta = -2 pi q / N, omega (n,),
+    """conj(D^-1)[rows, cols] (n_out, n) [m/N] at the lattice points theta = -2 pi q / N, omega (n,),
     support k_s (n,) (:meth:`BlochCell.support`), q = 0, 1, ...: from the rail's modes at the N
     phases (:meth:`BlochCell.modal_columns`, once per N; one matrix product per phase class) and
     the support's rank-one remainder; the few points next to a rail mode (omega^2 within 1e-7 of
@@ -357,21 +370,21 @@ def bloch_inverse_conj(cell: BlochCell, N: int, theta: np.ndarray, omega: np.nda
     near = work("near", (omega.size,), bool)
     modal_gaps(lam, omega, N, gaps, near)
     X = np.matmul(P, gaps, out=work("X", (N, P.shape[1], gaps.shape[2])))
-    Zc = work("Zc", (omega.size, rows.size), complex)
-    modal_support(X, N, k_s, cell.reference_support, rows, cols, Zc)
+    ZcT = work("ZcT", (rows.size, omega.size), complex)
+    modal_support(X, N, k_s, cell.reference_support, rows, cols, ZcT)
     if near.any():
         idx = np.flatnonzero(near)
         Z = np.empty((cell.n_rail, cell.n_rail, idx.size), complex)
         bloch_inverse(cell.K0, cell.K1, cell.M0, cell.M1, theta[idx], omega[idx], k_s[idx], Z)
-        Zc[idx] = np.conj(Z[rows, cols].T)
-    return Zc
+        ZcT[:, idx] = np.conj(Z[rows, cols])
+    return ZcT
 
 
-def lattice_histories(source: np.ndarray, Yc: np.ndarray, cols: np.ndarray, *factors, work=_fresh) -> list[np.ndarray]:
+def lattice_histories(source: np.ndarray, YcT: np.ndarray, rows: np.ndarray, *factors, work=_fresh) -> list[np.ndarray]:
     """h[eta] = sum_eta' sum_r g_r(eta - eta') source[r, eta'] for each kernel g of half spectrum
     f_q Y_rq, f one of ``factors`` ((n // 2 + 1,) or a scalar): the circular convolution over the
     lattice (g_r(eta) = (1/n) sum_q f_q Y_rq exp(-2 pi i q eta / n)); ``source`` (n_r, n) real,
-    conj(Y_rq) = Yc[q, cols[r]] (TrackKernel.Zc and .row0 for the rail's row 0); ``work`` as for
+    conj(Y_rq) = YcT[rows[r], q] (TrackKernel.ZcT and .row0 for the rail's row 0); ``work`` as for
     :func:`track_kernel`.  Returns [(n,) real] in the order of ``factors``."""
     n = source.shape[-1]
     S = ducc0.fft.r2c(source, axes=(1,))                 # conj: sum_eta' source exp(+2 pi i q eta' / n)
@@ -379,7 +392,7 @@ def lattice_histories(source: np.ndarray, Yc: np.ndarray, cols: np.ndarray, *fac
     for k, x in enumerate(factors):
         f[k] = x
     H = work("H", f.shape, complex)
-    history_spectra(S, Yc, cols, f, H)
+    history_spectra(S, YcT, rows, f, H)
     return list(ducc0.fft.c2r(H, axes=(1,), lastsize=n, forward=False, inorm=2))
 
 
@@ -451,7 +464,7 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
     co = _collocation(model, N, M)
     n_pts = nw * M
     A = work("A", (n_pts + nw, n_pts + nw))
-    hill_rail_matrix(tk.G, tk.col, co.pos, co.dof, co.wgt, A[:n_pts, :n_pts])
+    hill_rail_matrix(tk.GT, N * M, M, tk.pair, co.pos, co.dof, co.wgt, A[:n_pts, :n_pts])
     R_rail = work("R_rail", (n_pts, n_pts))
     omega0 = 2.0 * np.pi * speed / cell.bay
     Hc = vehicle_circulant(model.vehicle, omega0, M)          # (M, nw, nw)
@@ -466,7 +479,7 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
     # the sleeper of bay 0 over one ring period: a circular convolution of the wheels' loads on the
     # lattice with the sleeper's kernel, done in the frequency domain
     source = _lattice_source(co.pos, co.dof, co.wgt, F.reshape(-1), cell.n_rail, N * M, work)
-    h, hb = lattice_histories(source, tk.Zc, tk.row0, tk.t_s, tk.t_b * tk.t_s, work=work)
+    h, hb = lattice_histories(source, tk.ZcT, tk.row0, tk.t_s, tk.t_b * tk.t_s, work=work)
     return SteadyState(float(speed), cell.bay / speed, F, model.static_load, model.r_static, co.tau / speed,
                        h[co.order], N, M, rail, {"f_max_hz": model.f_max, "ring_m": N * cell.bay}, hb[co.order])
 
@@ -553,11 +566,11 @@ def moving_force_steady(cell: BlochCell, speed: float, force: float = 1.0, n_bay
     n = N * M
     pos %= n
     R = np.empty((M, M))
-    hill_rail_matrix(tk.G, tk.col, pos, dof, wgt, R)
+    hill_rail_matrix(tk.GT, n, M, tk.pair, pos, dof, wgt, R)
     F = np.full(M, float(force))
     S = _lattice_source(pos, dof, wgt, F, cell.n_rail, n)
     # node 0 of cell c at instant k lies at xi = (c - k / M) l_s = eta l_s / M ahead of the force
-    rail, sleeper = lattice_histories(S, tk.Zc, tk.row0, 1.0, tk.t_s)
+    rail, sleeper = lattice_histories(S, tk.ZcT, tk.row0, 1.0, tk.t_s)
     eta = np.arange(n)
     eta = np.where(eta > n // 2, eta - n, eta)
     order = np.argsort(eta)
