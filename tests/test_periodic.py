@@ -342,3 +342,82 @@ def test_lattice_histories_and_the_collocation_system_equal_direct_sums():
     ref[:m, :m] += np.diag(diag)
     np.testing.assert_allclose(A, ref, rtol=1e-14, atol=1e-14)
     np.testing.assert_array_equal(R_rail, A0[:m, :m])
+
+
+def _direct_steady_state(model, speed, ground=None):
+    """The periodic steady state summed directly with NumPy from the bay's inverse at every entry
+    (no mirror symmetry, no kernel layout, no sparse kernels): the full kernel g(a, b, eta) by
+    numpy's inverse real FFT, the Hill matrix by a gather over it, the vehicle's circulant from
+    numpy.linalg.solve of its dynamic stiffness, the bordered system by numpy.linalg.solve and the
+    sleeper's and the block's histories by circular convolution.  Returns (forces, rail under the
+    wheels, sleeper, block) with the collocation points (positions, shape weights) as input."""
+    from railviz.periodic.solve import _collocation, bloch_inverse_conj, grid_sizes
+
+    cell, vm = model.cell, model.vehicle
+    N, M = grid_sizes(model, speed)
+    n, n_r, nw = N * M, model.cell.n_rail, model.n_wheels
+    q = np.arange(n // 2 + 1)
+    theta, omega = -2 * np.pi * q / N, 2 * np.pi * speed / (cell.bay * N) * q
+    k_s, t_s, t_b = cell.support(theta, omega, ground)
+    rows, cols = np.divmod(np.arange(n_r * n_r), n_r)
+    Z = np.conj(bloch_inverse_conj(cell, N, theta, omega, k_s, rows, cols)).reshape(n_r, n_r, -1)
+    g = np.fft.irfft(np.conj(Z), n, axis=-1)                     # g[a, b, eta]
+    co = _collocation(model, N, M)
+    pos, dof, wgt = co.pos, co.dof, co.wgt
+    k = (pos[:, None, :, None] - pos[None, :, None, :]) % n
+    R = np.einsum("id,je,ijde->ij", wgt, wgt, g[dof[:, None, :, None], dof[None, :, None, :], k])
+    P = (M - 1) // 2
+    h = np.zeros((P + 1, nw, nw), complex)
+    for p in range(1, P + 1):
+        w = 2 * np.pi * speed / cell.bay * p
+        H = np.linalg.solve(vm.K - w**2 * vm.M + 1j * w * vm.C, np.eye(vm.K.shape[0]))
+        h[p] = H[np.ix_(vm.wheel_dof, vm.wheel_dof)]
+    Hc = np.fft.irfft(h, M, axis=0)                               # lag m T / M, wheels a, b
+    m = nw * M
+    A = np.zeros((m + nw, m + nw))
+    lag = (np.arange(M)[:, None] - np.arange(M)[None, :]) % M
+    for a in range(nw):
+        for b in range(nw):
+            A[a * M:(a + 1) * M, b * M:(b + 1) * M] = Hc[lag, a, b]
+        A[a * M:(a + 1) * M, m + a] = -1.0
+        A[m + a, a * M:(a + 1) * M] = 1.0 / M
+    A[:m, :m] += R + np.diag(co.diagonal)
+    rhs = np.zeros(m + nw)
+    rhs[m:] = model.static_load
+    F = np.linalg.solve(A, rhs)[:m]
+    rail = R @ F + co.cloc * F
+    src = np.zeros((n_r, n))
+    np.add.at(src, (dof, pos), wgt * F[:, None])
+    out = []
+    for f in (t_s, t_s * t_b):
+        kern = np.fft.irfft(f * Z[0], n, axis=-1)[:, (-np.arange(n)) % n]     # g_r(eta), e^{-i ...} convention
+        hist = np.fft.irfft((np.fft.rfft(kern, axis=-1) * np.fft.rfft(src, axis=-1)).sum(axis=0), n)
+        out.append(hist[co.order])
+    return F.reshape(nw, M), rail.reshape(nw, M), out[0], out[1]
+
+
+@pytest.mark.parametrize("case, speeds_kmh", [("aln668", (60.0, 248.0, 430.0)), ("manchester1", (143.0,)),
+                                              ("two cars", (250.0,)), ("soft clay", (180.0,))])
+def test_steady_state_equals_the_direct_numpy_sum(case, speeds_kmh):
+    """Every output of solve.steady_state (forces, rail under the wheels, the sleeper's and the
+    block's histories, delta_dyn, z_sl) against :func:`_direct_steady_state` on both scenarios, a
+    two-car train and ALN668 on the soft-clay soil: the kernel kept by mirror symmetry and read in
+    place, its layout, the Hill matrix's runs, the kernels' system and histories change nothing
+    but rounding."""
+    ground = None
+    if case == "soft clay":
+        from railviz.analysis.ground_response import ground_model
+        from railviz.config.ground import load_soil
+
+        model, ground = ground_model(SC, load_soil("soft-clay"))
+    else:
+        sc = SC.with_overrides({"consist.cars": 2}) if case == "two cars" else load_scenario(case)
+        model = periodic_model(sc)
+    for v in speeds_kmh:
+        s = steady_state(model, v / 3.6, ground=ground)
+        F, rail, sleeper, block = _direct_steady_state(model, v / 3.6, ground)
+        for got, ref in ((s.force, F), (s.rail_under_wheels, rail), (s.sleeper_deflection, sleeper),
+                         (s.block_deflection, block)):
+            np.testing.assert_allclose(got, ref, rtol=0, atol=2e-12 * np.abs(ref).max())     # seen: 3e-13
+        assert abs(s.delta_dyn / (F[2].max() / model.r_static) - 1) < 0.01      # M instants vs interpolated
+        assert s.z_sl == pytest.approx(sleeper.max(), rel=2e-12)
