@@ -3,10 +3,12 @@
 A *row* is the Annex A outputs of one :func:`railviz.simulate` run (see :func:`compute_row`).
 :func:`run_rows` looks each row up in the disk cache first, runs the missing ones, writes each to
 the cache as it finishes (so an interrupted batch resumes), and reports progress.  Locally a
-scenario's runs go to the batch kernel in one queue a worker (:func:`_groups`), a lane whose run
-ends taking the next run of its queue; each row comes back to this thread as its run ends (a
-queue.Queue from threads, a multiprocessing queue from processes), and again with its queue's
-rows.  On Dask each row is a task of its own.
+scenario's runs go to the batch kernel: on threads in one queue all the workers share
+(:func:`_shared_queues`: each lane of each worker claims the next run when it needs one), on
+processes in one queue a worker (:func:`_groups`), a lane whose run ends taking the next run of
+its queue; each row comes back to this thread as its run ends (a queue.Queue from threads, a
+multiprocessing queue from processes), and again with its queue's rows.  On Dask each row is a
+task of its own.
 
 Local pools: the kernels release the GIL (``nogil``) and the factored track is cached per process
 (``lru_cache`` in :mod:`railviz.model.system`), so threads share one factorization and one
