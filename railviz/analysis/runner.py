@@ -192,7 +192,8 @@ def _rows_until(stop, rows, scenario, speeds_kmh, limits=None, group=None, run_q
     from railviz.engine.integrate import stop_when
 
     with stop_when(stop):
-        return compute_rows(scenario, speeds_kmh, limits, lambda k, row: rows.put((group, k, row)), run_queue)
+        shared = {} if run_queue is None else {"run_queue": run_queue}
+        return compute_rows(scenario, speeds_kmh, limits, lambda k, row: rows.put((group, k, row)), **shared)
 
 
 _OUTBOX = None   # in a worker process: the parent's queue of rows (set by _worker_init)
