@@ -85,21 +85,44 @@ def measure(pg, handle, key, timeout_s=20.0):
 
 def server_stages(rows, log: str) -> None:
     """With RAILVIZ_TIMING=1: each change's stages from the server's log (epoch seconds; the page's
-    and the server's clocks are the same machine's): the key press to the server's settings change
-    (``seen_s``), to the curve handed to the page (``shown_s``, on the event loop; then the patch
-    goes out), and the curve's own computation (``computed_s``)."""
-    changed = [float(m) for m in re.findall(r"railviz-timing changed .* at=([0-9.]+)", log)]
-    shown = [(float(a), float(c)) for c, a in
-             re.findall(r"railviz-timing periodic curve: .* computed in ([0-9.]+) s, shown at=([0-9.]+)", log)]
+    and the server's clocks are the same machine's), from the key press: the server asks for the curve
+    (``seen_s``: its handler of the browser change has started; older servers log the passage run's
+    request instead, later in the handler), the handler ends (``handler_s``), the curve is handed
+    to the page (``shown_s``, on the event loop; then the patch goes out), the other views have
+    reacted (``views_s``: servers that run them after the curve), and the curve's own computation
+    (``computed_s``)."""
+    def times(pattern):
+        return [tuple(float(x) for x in (m if isinstance(m, tuple) else (m,))) for m in re.findall(pattern, log)]
+    seen = [t for (t,) in times(r"railviz-timing periodic curve requested at=([0-9.]+)")] or \
+        [t for (t,) in times(r"railviz-timing changed .* at=([0-9.]+)")]
+    handlers = [end for _held, end in times(r"railviz-timing browser change of \w+ held the event loop "
+                                             r"([0-9.]+) s \(at=([0-9.]+)\)")]
+    views = [end for _held, end in times(r"railviz-timing views after the live curve held the event loop "
+                                          r"([0-9.]+) s \(at=([0-9.]+)\)")]
+    shown = [(a, c) for c, a in times(r"railviz-timing periodic curve: .* computed in ([0-9.]+) s, "
+                                      r"shown at=([0-9.]+)")]
+
+    def after(values, t):
+        return next((v for v in values if t is not None and v >= t), None)
+
+    def since(v, t):
+        return None if v is None else round(v - t, 3)
     for r in rows:
         t = r["pressed_at"]
-        seen = next((c for c in changed if c >= t), None)
-        got = next(((a, c) for a, c in shown if seen is not None and a >= seen), None)
-        r["seen_s"] = None if seen is None else round(seen - t, 3)
+        s = after(seen, t)
+        got = next(((a, c) for a, c in shown if s is not None and a >= s), None)
+        r["seen_s"], r["handler_s"] = since(s, t), since(after(handlers, s), t)
         r["shown_s"] = None if got is None else round(got[0] - t, 3)
+        r["views_s"] = since(after(views, got and got[0]), t)
         r["computed_s"] = None if got is None else got[1]
-        print(f"{r['change']:2d} server saw the change after {r['seen_s']} s, handed the curve to the page after "
-              f"{r['shown_s']} s (computed in {r['computed_s']} s); the page's source after {r['source_s']} s")
+        print(f"{r['change']:2d} from the key press: the server asked for the curve after {r['seen_s']} s, its handler "
+              f"ended after {r['handler_s']} s, the curve (computed in {r['computed_s']} s) was handed to the page "
+              f"after {r['shown_s']} s, the other views after {r['views_s']} s; the page's source after "
+              f"{r['source_s']:.3f} s")
+    for key in ("seen_s", "handler_s", "computed_s", "shown_s", "views_s", "source_s"):
+        v = [r[key] for r in rows if r.get(key) is not None]
+        if v:
+            print(f"   {key:10s} p50 {statistics.median(v):.3f} s, p95 {percentile(v, 0.95):.3f} s")
 
 
 def main(argv=None) -> int:

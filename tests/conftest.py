@@ -22,6 +22,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 from browser_helpers import ARGS, CHROMIUM, Server, skip_reason
@@ -535,3 +536,40 @@ def fake(monkeypatch):
 
     monkeypatch.setattr(runner, "compute_rows", rows)
     return calls
+
+
+# -- a served session's document, without a server ---------------------------------------------
+class _SessionContext:
+    """Stands for a served session's context (no ``session``: Panel dispatches nothing to a browser)."""
+
+    session = None
+    request = SimpleNamespace(arguments={}, headers={}, cookies={})
+
+
+@contextlib.contextmanager
+def served_document():
+    """``with served_document() as (doc, ticks):`` a Bokeh document that counts as a served session's
+    (``railviz.dashboard.runtime.in_server``), the current document meanwhile; the callbacks asked for
+    on its next turn of the event loop (``add_next_tick_callback``) are collected in ``ticks`` for the
+    test to run (:func:`next_tick`), not run by a server; those asked for later
+    (``add_timeout_callback``) in ``doc.timeouts``, as (milliseconds, callback)."""
+    import weakref
+
+    from bokeh.document import Document
+    from panel.io.state import set_curdoc
+
+    doc, ctx, ticks = Document(), _SessionContext(), []
+    doc._session_context = weakref.ref(ctx)
+    doc.add_next_tick_callback = ticks.append
+    doc.timeouts = []
+    doc.add_timeout_callback = lambda fn, ms: doc.timeouts.append((ms, fn))
+    with set_curdoc(doc):
+        yield doc, ticks
+
+
+def next_tick(ticks: list) -> int:
+    """Run the callbacks collected for the next turn of the event loop (not those they add); how many."""
+    due, ticks[:] = list(ticks), []
+    for fn in due:
+        fn()
+    return len(due)

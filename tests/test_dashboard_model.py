@@ -502,3 +502,63 @@ def test_the_warm_up_computes_the_vehicles_railviz_warm_names(monkeypatch, caplo
     with caplog.at_level("WARNING", logger="railviz"):
         assert warm_vehicles() == ["manchester1"]
     assert "'nosuch', not a vehicle file" in caplog.text
+
+
+def test_a_served_page_draws_the_live_curve_before_the_other_views_react(model, monkeypatch):
+    """In a served session a slider change hands the live periodic curve to the page first: the
+    other views' reactions to the change (here the Passage's stale mark and the map's star) run on
+    the turn of the event loop after the curve's, so that the event loop, then the browser, deal with
+    the curve first; they still happen, for the settings of that moment."""
+    pytest.importorskip("panel")
+    from concurrent.futures import Future
+
+    from conftest import next_tick, served_document
+
+    from railviz.dashboard import periodic_view
+    from railviz.dashboard.jobs import LIVE, Job
+    from railviz.dashboard.passage import PassageView
+    from railviz.dashboard.periodic import PeriodicCurve
+    from railviz.figures.sweep import SweepFigure
+
+    jobs, stars = [], []
+
+    def curve_job(inputs):                  # the curve's computation, finished when the test says so
+        job = Job(("curve", len(jobs)))
+        job.future = Future()
+        jobs.append(job)
+        return job
+    monkeypatch.setattr(periodic_view, "curve_job", curve_job)
+    monkeypatch.setattr(periodic_view.PeriodicView, "_move_marker",
+                        lambda self, *_: stars.append(self.model.pad_stiffness))
+    rows = tuple({"speed_kmh": v, "z_sl_mm": 1.0 + v / 1e3, "delta_dyn": 0.1, "contact_loss": False}
+                 for v in (40.0, 50.0))
+    with served_document() as (doc, ticks):
+        passage = PassageView(model=model, figures=False)
+        view = periodic_view.PeriodicView(SweepFigure(), model=model, auto_map=False)
+        try:
+            jobs[0].future.set_result(PeriodicCurve(rows))
+            while next_tick(ticks):
+                pass
+            assert view.curve is not None and not passage.stale and stars == []
+            model.pad_stiffness = 2 * model.pad_stiffness          # (a browser change's handler)
+            assert len(jobs) == 2 and view.pending
+            assert not passage.stale and stars == [], "the views reacted before the curve was handed over"
+            line = view.lines["z_sl_mm"].line.glyph
+            assert line.line_alpha == 1.0 and doc.timeouts          # faded only if the curve is late:
+            dims = [fn for ms, fn in doc.timeouts if ms == periodic_view.DIM_AFTER_MS]
+            dims[-1]()
+            assert line.line_alpha < 1.0
+            jobs[1].future.set_result(PeriodicCurve(rows[:1]))   # computed: handed over on the next turn
+            assert next_tick(ticks) == 1
+            assert len(view.lines["z_sl_mm"].source.data["x"]) == 1 and not view.pending and line.line_alpha == 1.0
+            assert not passage.stale and stars == [], "the views reacted in the curve's turn"
+            assert next_tick(ticks) == 1                          # then the views, for these settings
+            assert passage.stale and stars == [model.pad_stiffness]
+            assert "earlier settings" in passage.notice.object or passage._notice_due
+        finally:
+            for job in jobs:
+                if not job.future.done():
+                    job.future.set_result(PeriodicCurve(rows))
+            while next_tick(ticks):
+                pass
+            LIVE.wait_idle(2.0)

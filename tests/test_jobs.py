@@ -314,3 +314,62 @@ def test_a_button_outside_a_server_does_not_hold_back_the_job_it_waits_for():
     with _live_gate(SimpleNamespace(session_context=object())):       # a server's session: the gate holds
         assert LIVE.pending == 1
     assert LIVE.pending == 0
+
+
+def test_a_served_sessions_views_react_once_its_live_curve_is_on_its_way():
+    """runtime.AfterCurve: in a served session the views' watchers of the settings wait while a live
+    curve is awaited, then run once each, in the order they were registered, with the settings of
+    that moment, on the turn of the event loop after the curve's hand-over; nothing is lost when
+    several changes come meanwhile, and they run at the deadline if the curve never comes."""
+    import param
+    from conftest import next_tick, served_document
+
+    from railviz.dashboard.runtime import AfterCurve
+
+    class Settings(param.Parameterized):
+        pad = param.Number(1.0)
+        speed = param.Number(100.0)
+
+    with served_document() as (doc, ticks):
+        m, seen = Settings(), []
+        after = AfterCurve(doc, max_s=60.0)
+        after.watch(m, lambda *_: seen.append(("url", m.pad, m.speed)), ["pad", "speed"])
+        after.watch(m, lambda *_: seen.append(("run", m.pad)), ["pad"])
+        first = after.wait()
+        m.pad = 2.0                         # a change that asks for a curve
+        second = after.wait()
+        m.pad = 3.0                         # another before the first curve has come
+        m.speed = 150.0                     # and one that asks for none
+        assert seen == [] and after.deferring
+        after.done(first)                   # the superseded curve: the views still wait
+        next_tick(ticks)
+        assert seen == []
+        after.done(second)                  # the newest: the views react on the next turn, not in this one
+        assert seen == []
+        assert next_tick(ticks) == 1
+        assert seen == [("url", 3.0, 150.0), ("run", 3.0)]
+        assert not after.deferring
+        m.speed = 200.0                     # no curve awaited: at once
+        assert seen[-1] == ("url", 3.0, 200.0)
+
+        assert [ms for ms, _fn in doc.timeouts] == [60_000]  # the deadline, from the first deferral
+        doc.timeouts.pop()[1]()                             # come after the queue ran: nothing more
+        assert len(seen) == 3
+
+        late, seen_late = Settings(), []
+        quick = AfterCurve(doc, max_s=0.5)
+        quick.watch(late, lambda *_: seen_late.append(late.pad), ["pad"])
+        quick.wait()
+        late.pad = 4.0                                      # the curve never comes
+        quick.wait()
+        late.pad = 5.0
+        assert seen_late == [] and [ms for ms, _fn in doc.timeouts] == [500]
+        doc.timeouts.pop()[1]()                             # the deadline: the views react now
+        assert seen_late == [5.0] and not quick.deferring
+
+    plain, seen_plain = Settings(), []
+    outside = AfterCurve(None)              # a notebook: at once
+    outside.watch(plain, lambda *_: seen_plain.append(plain.pad), ["pad"])
+    assert outside.wait() is None
+    plain.pad = 5.0
+    assert seen_plain == [5.0]

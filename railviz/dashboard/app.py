@@ -43,7 +43,7 @@ from railviz.dashboard.ground import GroundView
 from railviz.dashboard.passage import PassageView
 from railviz.dashboard.periodic import curve_job, map_job
 from railviz.dashboard.receptance import ReceptanceView, receptance_job
-from railviz.dashboard.runtime import AFTER_LIVE_CURVE, in_one_patch, in_server, notify, on_session
+from railviz.dashboard.runtime import in_one_patch, in_server, notify, on_session, watch_after_curve
 from railviz.dashboard.safe import esc
 from railviz.dashboard.schematic import SchematicView
 from railviz.dashboard.session import (
@@ -313,8 +313,8 @@ class Dashboard(pn.viewable.Viewer):
         self._spin = on_session(self._set_spinner)
         self._wanted_search = url_query(m)
         # the URL first (of the views' watchers; the live curve's request before them)
-        m.param.watch(self._settings_changed, list(SessionModel.SETTINGS), precedence=AFTER_LIVE_CURVE)
-        m.param.watch(self._changed, list(SessionModel.INPUTS), precedence=AFTER_LIVE_CURVE)
+        watch_after_curve(m, self._settings_changed, list(SessionModel.SETTINGS))
+        watch_after_curve(m, self._changed, list(SessionModel.INPUTS))
         self._file_names()
         # The URL: a hidden text holds {query, count}; a change of it (from the server) makes the
         # browser replace its URL (history.replaceState).  Panel's Location sync is not used: it

@@ -27,7 +27,6 @@ from railviz.dashboard.jobs import JobRegistry
 from railviz.dashboard.periodic_view import PeriodicView
 from railviz.dashboard.receptance import RECEPTANCES, prediction_for, receptance_key
 from railviz.dashboard.runtime import (
-    AFTER_LIVE_CURVE,
     HIDDEN,
     dimmed,
     held,
@@ -36,6 +35,7 @@ from railviz.dashboard.runtime import (
     notify,
     on_session,
     show,
+    watch_after_curve,
 )
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, describe_changes, error_message
@@ -146,7 +146,7 @@ class CriticalSpeedView(pn.viewable.Viewer):
         self._bar = 0.0
         self.periodic.param.watch(self._periodic_drawn, ["curve"])
         m.param.watch(self._on_speed, ["speed_kmh"])
-        m.param.watch(self._on_settings, [*DEPENDS, *SWEEP_VIEW], precedence=AFTER_LIVE_CURVE)
+        watch_after_curve(m, self._on_settings, [*DEPENDS, *SWEEP_VIEW])
         self._on_speed()
         self._on_settings()
 

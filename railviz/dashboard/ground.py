@@ -21,7 +21,6 @@ from railviz.dashboard import runtime
 from railviz.dashboard.jobs import JobRegistry
 from railviz.dashboard.periodic import LIVE_SPEEDS
 from railviz.dashboard.runtime import (
-    AFTER_LIVE_CURVE,
     HIDDEN,
     after_warmup,
     dimmed,
@@ -30,6 +29,7 @@ from railviz.dashboard.runtime import (
     notify,
     on_session,
     show,
+    watch_after_curve,
 )
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, describe_changes, error_message
@@ -147,7 +147,7 @@ class GroundView(pn.viewable.Viewer):
         self._told: set = set()             # the table's problems notified already
         self.param.watch(self._preset, ["soil"])
         self.layers_w.param.watch(self._request, ["value"])
-        self.model.param.watch(self._request, list(GROUND_INPUTS), precedence=AFTER_LIVE_CURVE)
+        watch_after_curve(self.model, self._request, list(GROUND_INPUTS))
         self.param.watch(self._verdict, ["sweep_kmh"])
         self._request()
 

@@ -12,7 +12,7 @@ import panel as pn
 import param
 from cachetools import LRUCache
 
-from railviz.dashboard.runtime import AFTER_LIVE_CURVE, HIDDEN, dimmed, held, in_server, show, shown
+from railviz.dashboard.runtime import HIDDEN, dimmed, held, in_server, show, shown, watch_after_curve
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import RUNS, SessionModel, describe_changes, describe_placement, vehicle_label
 from railviz.figures.passage import AXES, PassageFigure
@@ -53,8 +53,7 @@ class PassageView(pn.viewable.Viewer):
         self._doc = pn.state.curdoc if in_server() else None
         self._notice_due, self._notice_text = False, ""
         self.model.param.watch(self._on_result, ["result", "axis"])
-        self.model.param.watch(self._mark, [*SessionModel.INPUTS, "result_inputs", "error"],
-                               precedence=AFTER_LIVE_CURVE)
+        watch_after_curve(self.model, self._mark, [*SessionModel.INPUTS, "result_inputs", "error"])
         if figures:
             self.build_figures()
         elif self.model.result is not None:

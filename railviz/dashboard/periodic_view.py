@@ -34,7 +34,7 @@ from railviz.dashboard.periodic import (
     own_point,
 )
 from railviz.dashboard.receptance import RECEPTANCES, prediction_for, receptance_key
-from railviz.dashboard.runtime import AFTER_LIVE_CURVE, dimmed, in_one_patch, in_server, on_session
+from railviz.dashboard.runtime import after_curve, dimmed, in_one_patch, in_server, on_session, watch_after_curve
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, error_message
 from railviz.figures.sweep import PERIODIC_COLOR, SecondMethod
@@ -43,6 +43,7 @@ from railviz.figures.vc_map import MapPanel
 CURVE_INPUTS = [k for k in SessionModel.INPUTS if k not in NOT_PERIODIC]
 MAP_INPUTS = [k for k in SessionModel.INPUTS if k not in NOT_MAP]
 POLL_MS = 300
+DIM_AFTER_MS = 300   # a served page's curve is faded when the newer settings' curve has not come this long after
 LOG = logging.getLogger("railviz.dashboard")
 TIMING = os.environ.get("RAILVIZ_TIMING") == "1"
 RAIL_HEAD_NOTE = ("the rail head (corrugation, irregularity, defect), the speed and the time step are not part of "
@@ -87,31 +88,42 @@ class PeriodicView(pn.viewable.Viewer):
         self.map_stale = False
         self._job = self._map_job = self._map_poll = None
         self._snap = None
-        # before the other views' watchers (AFTER_LIVE_CURVE): the curve is computed (in its process) while
-        # they handle the change on the event loop
+        # before the other views' watchers (runtime.watch_after_curve), which in a served session wait until
+        # the curve has been handed to the page (runtime.AfterCurve)
+        self._after = after_curve(self.model)
         self.model.param.watch(self._request, CURVE_INPUTS)
-        self.model.param.watch(self._map_inputs_changed, MAP_INPUTS, precedence=AFTER_LIVE_CURVE)
-        self.model.param.watch(self._move_marker, ["pad_stiffness", "ballast_stiffness"], precedence=AFTER_LIVE_CURVE)
+        watch_after_curve(self.model, self._map_inputs_changed, MAP_INPUTS)
+        watch_after_curve(self.model, self._move_marker, ["pad_stiffness", "ballast_stiffness"])
         self._request()
         self._map_inputs_changed()
 
     # -- the curve ----------------------------------------------------------------------------------
     def _request(self, *_):
         self._t_request = time.perf_counter()
+        if TIMING:
+            LOG.warning("railviz-timing periodic curve requested at=%.3f", time.time())
+        # served: the other views react to this change once the curve is handed to the page (AfterCurve)
+        token = self._after.wait()
         inputs = self.model.inputs()
         try:
             job = curve_job(inputs)
         except Exception as exc:  # noqa: BLE001 - invalid settings: the Passage names them
             self._job = None
             self._clear(f"No periodic curve for these settings: {error_message(exc)}")
+            self._after.done(token)
             return
         self._job, self._snap = job, inputs
         if job.finished:
             self._show(job)
+            self._after.done(token)
             return
         self.pending = True
-        for line in self.lines.values():
-            line.set_dimmed(True)
+        if in_server():
+            # faded only if it has not come DIM_AFTER_MS later: the browser change's own patch then carries
+            # nothing for the figures, and the browser draws them once (with the new curve), not twice
+            pn.state.curdoc.add_timeout_callback(self._dim_if_pending, DIM_AFTER_MS)
+        else:
+            self._dim_if_pending()
         if in_server():
             # pending for the heavier jobs until the page has it, not only while it is computed:
             # however long the curve takes (bounded in its process), then at most LIVE_FIRST_S for
@@ -123,7 +135,8 @@ class PeriodicView(pn.viewable.Viewer):
                     self._show(j)
                 finally:
                     end(HANDOVER_GRACE_S)
-            show = on_session(shown)
+            # the other views' reactions once the curve's patch is on its way (the hold released)
+            show = on_session(shown, then=lambda: self._after.done(token))
 
             def computed(_f, j=job):
                 end(LIVE_FIRST_S)
@@ -132,6 +145,12 @@ class PeriodicView(pn.viewable.Viewer):
         else:
             wait([job.future])
             self._show(job)
+
+    def _dim_if_pending(self) -> None:
+        """Fade the curve shown if a curve for newer settings is still on its way."""
+        if self.pending:
+            for line in self.lines.values():
+                line.set_dimmed(True)
 
     def _clear(self, why: str) -> None:
         for line in self.lines.values():

@@ -17,7 +17,7 @@ import param
 
 from railviz.dashboard import runtime
 from railviz.dashboard.jobs import JobRegistry
-from railviz.dashboard.runtime import AFTER_LIVE_CURVE, dimmed, held, in_server, notify, on_session
+from railviz.dashboard.runtime import dimmed, held, in_server, notify, on_session, watch_after_curve
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, describe_changes, error_message
 from railviz.figures.receptance import ReceptanceFigure, ReceptanceFigureData
@@ -89,7 +89,7 @@ class ReceptanceView(pn.viewable.Viewer):
         self.mode_pane, self.wave_pane = pn.Column(sizing_mode="stretch_width"), pn.Column(sizing_mode="stretch_width")
         self._job = None
         self._placed = self._animated = False
-        self.model.param.watch(self._request, [*self.DEPENDS, "excitation"], precedence=AFTER_LIVE_CURVE)
+        watch_after_curve(self.model, self._request, [*self.DEPENDS, "excitation"])
         self._request()
 
     # the inputs a receptance depends on (not the speed, the rail head or the number of cars)

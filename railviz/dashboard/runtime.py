@@ -11,14 +11,16 @@ calls the callback directly.
 from __future__ import annotations
 
 import gc
+import itertools
 import logging
 import os
 import threading
 import time
+import weakref
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import nullcontext
 from dataclasses import dataclass, field
-from functools import cache
+from functools import cache, partial
 
 import panel as pn
 from panel.io.document import hold
@@ -150,9 +152,11 @@ def _served(doc) -> bool:
     return doc is not None and doc.session_context is not None
 
 
-def on_session(callback):
+def on_session(callback, then=None):
     """Wrap ``callback(*args)`` so that calling it from a worker thread runs it on this session's
-    document (with its lock); if the session has gone, the call is dropped."""
+    document (with its lock); if the session has gone, the call is dropped.  ``then()``, if given,
+    runs after it in the same turn of the event loop, once the callback's changes have been handed
+    to Panel for the browser (the hold released; see :class:`AfterCurve`)."""
     doc = pn.state.curdoc
     if not _served(doc):
         return callback
@@ -160,11 +164,14 @@ def on_session(callback):
     def call(*args):
         def run():
             # held: the callback's changes go to the browser as one message
-            with set_curdoc(doc), hold(doc):
-                try:
-                    callback(*args)
-                except Exception as exc:  # noqa: BLE001 - never kill the session's loop
-                    pn.state._handle_exception(exc)
+            with set_curdoc(doc):
+                with hold(doc):
+                    try:
+                        callback(*args)
+                    except Exception as exc:  # noqa: BLE001 - never kill the session's loop
+                        pn.state._handle_exception(exc)
+                if then is not None:
+                    then()
         try:
             doc.add_next_tick_callback(run)
         except Exception:  # noqa: BLE001 - the session was closed meanwhile
@@ -194,12 +201,12 @@ class _Held:
     _debounce = 0
 
     def _change_event(self, doc) -> None:
-        t0 = time.perf_counter()
+        t0, names = time.perf_counter(), sorted(self._events)
         with _live_gate(doc), hold(doc):      # the jobs it starts wait until it is handled (LiveFirst)
             super()._change_event(doc)
         if TIMING:
-            LOG.warning("railviz-timing browser change of %s held the event loop %.3f s (at=%.3f)",
-                        type(self).__name__, time.perf_counter() - t0, time.time())
+            LOG.warning("railviz-timing browser change of %s held the event loop %.3f s (at=%.3f) %s",
+                        type(self).__name__, time.perf_counter() - t0, time.time(), ",".join(names))
 
 
 @cache
@@ -222,6 +229,118 @@ def _live_gate(doc):
     handler itself waits for the jobs it starts (``wait([job.future])``), and a gate held meanwhile
     made each of their progress reports and run chunks pause LIVE_FIRST_S for a curve never coming."""
     return LIVE.gate() if _served(doc) else nullcontext()
+
+
+DEFER_MAX_S = 1.0   # the longest the other views' reactions to a change wait for the live curve's hand-over [s]
+_ORDER = itertools.count()   # the views' deferred watchers, in the order they were registered
+
+
+class AfterCurve:
+    """A served session's views react to a change of its settings after the live periodic curve the
+    change asked for has been handed to the page.  The views' watchers of the session's model
+    (:meth:`watch`, at :data:`AFTER_LIVE_CURVE` precedence) ran in the browser change's handler, after
+    the curve's request: the stale notices, the schematic, the receptance's and the ground's
+    requests, the passage run, the URL, the map's star (0.15-0.35 s of the event loop on the loaded
+    machine), and the curve, computed in its process meanwhile, waited for them on the event loop,
+    then behind their patch in the browser.  Now, while a curve is awaited (:meth:`wait` ...
+    :meth:`done`), a watcher called is queued (once, however many changes come), and once the curve
+    is on its way to the page (or failed, or was found at once), the queue runs on the next turn of
+    the event loop, each watcher once, in the order they were registered, reading the settings of
+    that moment (every deferred watcher reads the model, not its events): the views end where they
+    would have.  A watcher called while others wait queues behind them.  :data:`DEFER_MAX_S` after the
+    first deferral the queue runs even if the curve has not come (a user dragging a slider, each
+    curve superseded by the next).  Outside a server (a notebook, a test) every watcher runs at once."""
+
+    def __init__(self, doc=None, max_s: float = DEFER_MAX_S):
+        self._doc = doc if _served(doc) else None
+        self._max_s = max_s
+        self._awaited = None                  # the token of the curve awaited (None: none)
+        self._tokens = itertools.count(1)
+        self._queue: dict = {}                # registration order -> watcher
+        self._deadline = None                 # the first deferral's token: the queue runs max_s after it at the latest
+
+    @property
+    def deferring(self) -> bool:
+        """Whether a watcher called now would be queued."""
+        return self._awaited is not None or bool(self._queue)
+
+    def watch(self, model, fn, names) -> None:
+        """``model.param.watch(fn, names)`` at AFTER_LIVE_CURVE precedence, deferred while a curve is awaited."""
+        order = next(_ORDER)
+
+        def react(*events):
+            if self.deferring:
+                self._queue[order] = fn
+            else:
+                fn(*events)
+        model.param.watch(react, names, precedence=AFTER_LIVE_CURVE)
+
+    def wait(self):
+        """(On the event loop, when a live curve is asked for.)  The watchers called from now wait for
+        ``done(token)`` with the returned token (None outside a server)."""
+        if self._doc is None:
+            return None
+        token = self._awaited = next(self._tokens)
+        if self._deadline is None:           # on the event loop (no timer thread to start in the handler)
+            self._deadline = token
+            try:
+                self._doc.add_timeout_callback(partial(self._flush, token), int(self._max_s * 1e3))
+            except Exception:  # noqa: BLE001 - the session was closed meanwhile
+                pass
+        return token
+
+    def done(self, token) -> None:
+        """(On the event loop.)  The curve of ``token`` is on its way to the page, failed or was found at
+        once: if it is the newest awaited, the queued watchers run on the next turn of the event loop."""
+        if token is not None and token == self._awaited:
+            self._awaited = None
+            self._schedule()
+
+    def _schedule(self) -> None:
+        try:
+            self._doc.add_next_tick_callback(self._flush)
+        except Exception:  # noqa: BLE001 - the session was closed meanwhile
+            pass
+
+    def _flush(self, deadline=None) -> None:
+        if deadline is not None:                  # the deadline: the queue runs now
+            if deadline != self._deadline:
+                return                            # an earlier deadline's (its queue ran already)
+            self._awaited = None
+        elif self._awaited is not None:
+            return                                # a newer curve is awaited: its done() runs the queue
+        self._deadline = None
+        queue, self._queue = self._queue, {}
+        if not queue:
+            return
+        t0, doc = time.perf_counter(), self._doc
+        with set_curdoc(doc), _live_gate(doc), hold(doc):
+            for order in sorted(queue):
+                try:
+                    queue[order]()
+                except Exception as exc:  # noqa: BLE001 - one view failing must not keep the others stale
+                    pn.state._handle_exception(exc)
+        if TIMING:
+            LOG.warning("railviz-timing views after the live curve held the event loop %.3f s (at=%.3f)",
+                        time.perf_counter() - t0, time.time())
+
+
+_AFTER: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def after_curve(model) -> AfterCurve:
+    """The session's :class:`AfterCurve` (one per session model; made on the first call, in the
+    session's document)."""
+    found = _AFTER.get(model)
+    if found is None:
+        found = _AFTER[model] = AfterCurve(pn.state.curdoc)
+    return found
+
+
+def watch_after_curve(model, fn, names) -> None:
+    """A view's watcher of the session's model: after the live curve's request, and in a served session
+    after the curve has been handed to the page (:class:`AfterCurve`)."""
+    after_curve(model).watch(model, fn, names)
 
 
 def notify(message: str, level: str = "error", duration: int = 8000) -> None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import panel as pn
 import param
 
-from railviz.dashboard.runtime import AFTER_LIVE_CURVE
+from railviz.dashboard.runtime import watch_after_curve
 from railviz.dashboard.session import SessionModel
 from railviz.figures.schematic import SchematicFigure, SchematicGeometry
 
@@ -30,7 +30,7 @@ class SchematicView(pn.viewable.Viewer):
         self._drawn = self._key()
         self.figure = SchematicFigure(self._geometry())
         self.pane = pn.pane.Bokeh(self.figure.figure, sizing_mode="stretch_width")
-        self.model.param.watch(self._redraw, DRAWN, precedence=AFTER_LIVE_CURVE)
+        watch_after_curve(self.model, self._redraw, DRAWN)
 
     def _key(self) -> tuple:
         uniform = self.model.track_variation == "uniform"
