@@ -35,8 +35,28 @@ LISTEN = """() => {
   if (!src) return false;
   window.__rvUpdates = [];
   src.change.connect(() => window.__rvUpdates.push(performance.now()));
+  // the page's side of a change: the key's event, the websocket frames sent, the patches applied
+  // (start, end, events) and the main thread's long tasks (start, duration) [ms]
+  window.__rvKeys = []; window.__rvSent = []; window.__rvApplied = []; window.__rvLong = [];
+  document.addEventListener('keydown', () => window.__rvKeys.push(performance.now()), true);
+  const send = WebSocket.prototype.send;
+  WebSocket.prototype.send = function (d) { window.__rvSent.push(performance.now()); return send.call(this, d); };
+  const apply = doc.apply_json_patch.bind(doc);
+  doc.apply_json_patch = (patch, buffers) => {
+    const t = performance.now();
+    const r = apply(patch, buffers);
+    const what = patch.events.slice(0, 6).map((e) => {
+      const m = e.model && doc.get_model_by_id(e.model.id);
+      return `${m ? (m.name || m.type) : '?'}.${e.attr || e.kind}`;
+    }).join(' ');
+    window.__rvApplied.push([t, performance.now(), patch.events.length, what]);
+    return r;
+  };
+  new PerformanceObserver((l) => { for (const e of l.getEntries()) window.__rvLong.push([e.startTime, e.duration]); })
+    .observe({entryTypes: ['longtask']});
   return true;
 }"""
+TRACE = "() => [window.__rvKeys, window.__rvSent, window.__rvApplied, window.__rvLong]"
 VC_TEXT = "() => { const f = " + SHADOW_TEXT + "; return f('rv-periodic-vc'); }"
 # --events: apply each patch event alone and time it (the browser's cost per model type and property)
 EVENT_COSTS = """() => {
@@ -66,7 +86,8 @@ def percentile(values, q):
 def measure(pg, handle, key, timeout_s=20.0):
     """(seconds to the source update, seconds to the V_c text change) of one key press on ``handle``."""
     before = pg.evaluate(VC_TEXT)
-    pg.evaluate("() => { window.__rvUpdates = []; }")
+    pg.evaluate("() => { window.__rvUpdates = []; window.__rvKeys = []; window.__rvSent = []; "
+                "window.__rvApplied = []; window.__rvLong = []; }")
     handle.focus()
     t0 = pg.evaluate("() => performance.now()")
     epoch = pg.evaluate("() => performance.timeOrigin") / 1e3 + t0 / 1e3
@@ -80,7 +101,33 @@ def measure(pg, handle, key, timeout_s=20.0):
         if vc is None and pg.evaluate(VC_TEXT) != before:
             vc = (got[1] - t0) / 1e3
         time.sleep(0.01)
-    return src, vc, epoch
+    return src, vc, epoch, page_stages(pg.evaluate(TRACE), t0, src)
+
+
+def page_stages(trace, t0: float, src: float | None) -> dict:
+    """The page's side of one change [s from the key press]: the key's event (``key_s``: the main
+    thread was free), the last websocket frame sent before the curve came (``sent_s``: the
+    ``value_throttled`` message), the patches applied before the curve's (``patches_before``, and
+    their time ``apply_before_s``), the curve's patch (``curve_applied_s``, and ``curve_apply_s``: its
+    own time), and the main thread's long tasks (> 50 ms) between the press and the curve
+    (``busy_s``, summed)."""
+    keys, sent, applied, longs = trace
+    end = t0 + (src if src is not None else 60.0) * 1e3
+    first = next((k for k in keys if k >= t0), None)
+    sends = [x for x in sent if x >= t0 and x <= end]
+    before = [a for a in applied if a[0] >= t0 and a[1] < end - 0.5]
+    print("     patches before the curve's:", [(round((a[0] - t0) / 1e3, 3), a[2], a[3][:100]) for a in before])
+    print("     long tasks:", [(round((s - t0) / 1e3, 3), round(d / 1e3, 3)) for s, d in longs if s + d > t0])
+    curve = next((a for a in applied if a[0] <= end <= a[1] + 1.0), None)
+    busy = sum(max(0.0, min(s + d, end) - max(s, t0)) for s, d in longs if s + d > t0 and s < end)
+
+    def sec(x):
+        return None if x is None else round((x - t0) / 1e3, 3)
+    return {"key_s": sec(first), "sent_s": sec(sends[-1] if sends else None), "patches_before": len(before),
+            "apply_before_s": round(sum(a[1] - a[0] for a in before) / 1e3, 3),
+            "curve_applied_s": sec(curve[0] if curve else None),
+            "curve_apply_s": None if curve is None else round((curve[1] - curve[0]) / 1e3, 3),
+            "busy_s": round(busy / 1e3, 3)}
 
 
 def server_stages(rows, log: str) -> None:
@@ -119,7 +166,8 @@ def server_stages(rows, log: str) -> None:
               f"ended after {r['handler_s']} s, the curve (computed in {r['computed_s']} s) was handed to the page "
               f"after {r['shown_s']} s, the other views after {r['views_s']} s; the page's source after "
               f"{r['source_s']:.3f} s")
-    for key in ("seen_s", "handler_s", "computed_s", "shown_s", "views_s", "source_s"):
+    for key in ("key_s", "sent_s", "seen_s", "handler_s", "computed_s", "shown_s", "views_s", "curve_applied_s",
+                "source_s", "busy_s", "apply_before_s", "patches_before"):
         v = [r[key] for r in rows if r.get(key) is not None]
         if v:
             print(f"   {key:10s} p50 {statistics.median(v):.3f} s, p95 {percentile(v, 0.95):.3f} s")
@@ -152,12 +200,12 @@ def main(argv=None) -> int:
             handles = pg.locator(".noUi-handle")
             for i in range(args.changes):
                 which = 1 if i % 2 == 0 else 2            # pad, then ballast stiffness: each value new
-                src, vc, epoch = measure(pg, handles.nth(which), "ArrowRight")
+                src, vc, epoch, page = measure(pg, handles.nth(which), "ArrowRight")
                 rows.append({"change": i + 1, "slider": "pad" if which == 1 else "ballast", "source_s": src,
-                             "vc_text_s": vc, "vc": text(pg, "rv-periodic-vc")[:80], "pressed_at": epoch})
+                             "vc_text_s": vc, "vc": text(pg, "rv-periodic-vc")[:80], "pressed_at": epoch, **page})
                 if not args.json:
                     print(f"{i + 1:2d} {rows[-1]['slider']:8s} source {src if src is None else f'{src:.3f}'} s, "
-                          f"V_c text {vc if vc is None else f'{vc:.3f}'} s")
+                          f"V_c text {vc if vc is None else f'{vc:.3f}'} s; page: {page}")
                 pg.wait_for_timeout(700)
             costs = pg.evaluate("() => window.__rvCost || {}") if args.events else {}
             browser.close()

@@ -545,7 +545,7 @@ def test_a_served_page_draws_the_live_curve_before_the_other_views_react(model, 
             assert not passage.stale and stars == [], "the views reacted before the curve was handed over"
             line = view.lines["z_sl_mm"].line.glyph
             assert line.line_alpha == 1.0 and doc.timeouts          # faded only if the curve is late:
-            dims = [fn for ms, fn in doc.timeouts if ms == periodic_view.DIM_AFTER_MS]
+            dims = [fn for _ms, fn in doc.timeouts if getattr(fn, "func", None) == view._dim_if_pending]
             dims[-1]()
             assert line.line_alpha < 1.0
             jobs[1].future.set_result(PeriodicCurve(rows[:1]))   # computed: handed over on the next turn

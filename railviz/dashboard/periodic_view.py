@@ -17,9 +17,12 @@ import logging
 import os
 import time
 from concurrent.futures import wait
+from contextlib import nullcontext
+from functools import partial
 
 import panel as pn
 import param
+from panel.io.document import hold
 
 from railviz.dashboard.jobs import HANDOVER_GRACE_S, LIVE, LIVE_FIRST_S
 from railviz.dashboard.periodic import (
@@ -34,7 +37,15 @@ from railviz.dashboard.periodic import (
     own_point,
 )
 from railviz.dashboard.receptance import RECEPTANCES, prediction_for, receptance_key
-from railviz.dashboard.runtime import after_curve, dimmed, in_one_patch, in_server, on_session, watch_after_curve
+from railviz.dashboard.runtime import (
+    DEFER_MAX_S,
+    after_curve,
+    dimmed,
+    in_one_patch,
+    in_server,
+    on_session,
+    watch_after_curve,
+)
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, error_message
 from railviz.figures.sweep import PERIODIC_COLOR, SecondMethod
@@ -43,7 +54,10 @@ from railviz.figures.vc_map import MapPanel
 CURVE_INPUTS = [k for k in SessionModel.INPUTS if k not in NOT_PERIODIC]
 MAP_INPUTS = [k for k in SessionModel.INPUTS if k not in NOT_MAP]
 POLL_MS = 300
-DIM_AFTER_MS = 300   # a served page's curve is faded when the newer settings' curve has not come this long after
+# a served page's curve is faded when the newer settings' curve has not come this long after the change (as
+# long as the other views' reactions may wait for it, runtime.DEFER_MAX_S): faded at 0.3 s, the browser drew
+# the figures faded (0.2-1.1 s of its main thread at load 5-8), often just before the curve came
+DIM_AFTER_MS = int(DEFER_MAX_S * 1e3)
 LOG = logging.getLogger("railviz.dashboard")
 TIMING = os.environ.get("RAILVIZ_TIMING") == "1"
 RAIL_HEAD_NOTE = ("the rail head (corrugation, irregularity, defect), the speed and the time step are not part of "
@@ -121,7 +135,8 @@ class PeriodicView(pn.viewable.Viewer):
         if in_server():
             # faded only if it has not come DIM_AFTER_MS later: the browser change's own patch then carries
             # nothing for the figures, and the browser draws them once (with the new curve), not twice
-            pn.state.curdoc.add_timeout_callback(self._dim_if_pending, DIM_AFTER_MS)
+            doc = pn.state.curdoc
+            doc.add_timeout_callback(partial(self._dim_if_pending, doc), DIM_AFTER_MS)
         else:
             self._dim_if_pending()
         if in_server():
@@ -146,11 +161,13 @@ class PeriodicView(pn.viewable.Viewer):
             wait([job.future])
             self._show(job)
 
-    def _dim_if_pending(self) -> None:
-        """Fade the curve shown if a curve for newer settings is still on its way."""
+    def _dim_if_pending(self, doc=None) -> None:
+        """Fade the curve shown if a curve for newer settings is still on its way (``doc``: a served
+        session's document; the fading goes to the browser as one patch, not one per property)."""
         if self.pending:
-            for line in self.lines.values():
-                line.set_dimmed(True)
+            with hold(doc) if doc is not None else nullcontext():
+                for line in self.lines.values():
+                    line.set_dimmed(True)
 
     def _clear(self, why: str) -> None:
         for line in self.lines.values():
