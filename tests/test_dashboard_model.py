@@ -562,3 +562,54 @@ def test_a_served_page_draws_the_live_curve_before_the_other_views_react(model, 
             while next_tick(ticks):
                 pass
             LIVE.wait_idle(2.0)
+
+
+def test_a_served_page_submits_the_run_at_the_change_and_marks_the_passage_after_the_curve(
+        shared_receptances, no_ground_response, monkeypatch):
+    """The passage run of a served page's slider change is submitted in the change's handler (it waits for the
+    live curve anyway, LiveFirst: submitted after the curve's hand-over, its result reached the page 0.3-0.4 s
+    later, just as the next change did), once; the Passage is marked stale after the curve's hand-over."""
+    pytest.importorskip("panel")
+    from concurrent.futures import Future
+
+    from conftest import next_tick, served_document
+
+    from railviz.dashboard import periodic_view
+    from railviz.dashboard.app import Dashboard
+    from railviz.dashboard.jobs import LIVE, Job
+    from railviz.dashboard.periodic import PeriodicCurve
+
+    jobs = []
+
+    def curve_job(inputs):
+        job = Job(("curve", len(jobs)))
+        job.future = Future()
+        jobs.append(job)
+        return job
+    monkeypatch.setattr(periodic_view, "curve_job", curve_job)
+    rows = ({"speed_kmh": 40.0, "z_sl_mm": 1.0, "delta_dyn": 0.1, "contact_loss": False},)
+    with served_document() as (_doc, ticks):
+        d = Dashboard(model=SessionModel(speed_kmh=FAST, smooth=True))
+        try:
+            d._start_build()
+            d.model.finish(SessionModel.compute(d.model.inputs()), d.model.inputs())
+            for job in jobs:
+                job.future.set_result(PeriodicCurve(rows))
+            while next_tick(ticks):
+                pass
+            submitted = []
+            monkeypatch.setattr(d._runner, "request", submitted.append)
+            d.model.pad_stiffness = 2 * d.model.pad_stiffness           # (a browser change's handler)
+            assert submitted == [d.model.inputs()], "the run is submitted in the change's handler"
+            assert not d.passage.stale, "the Passage was marked before the curve's hand-over"
+            jobs[-1].future.set_result(PeriodicCurve(rows))
+            assert next_tick(ticks) == 1 and not d.passage.stale          # the curve's turn
+            assert next_tick(ticks) == 1 and d.passage.stale              # then the views'
+            assert submitted == [d.model.inputs()], "submitted once"
+        finally:
+            for job in jobs:
+                if not job.future.done():
+                    job.future.set_result(PeriodicCurve(rows))
+            while next_tick(ticks):
+                pass
+            LIVE.wait_idle(2.0)

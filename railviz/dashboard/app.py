@@ -43,7 +43,15 @@ from railviz.dashboard.ground import GroundView
 from railviz.dashboard.passage import PassageView
 from railviz.dashboard.periodic import curve_job, map_job
 from railviz.dashboard.receptance import ReceptanceView, receptance_job
-from railviz.dashboard.runtime import in_one_patch, in_server, notify, on_session, watch_after_curve
+from railviz.dashboard.runtime import (
+    AFTER_LIVE_CURVE,
+    after_curve,
+    in_one_patch,
+    in_server,
+    notify,
+    on_session,
+    watch_after_curve,
+)
 from railviz.dashboard.safe import esc
 from railviz.dashboard.schematic import SchematicView
 from railviz.dashboard.session import (
@@ -315,6 +323,8 @@ class Dashboard(pn.viewable.Viewer):
         # the URL first (of the views' watchers; the live curve's request before them)
         watch_after_curve(m, self._settings_changed, list(SessionModel.SETTINGS))
         watch_after_curve(m, self._changed, list(SessionModel.INPUTS))
+        self._early = None                # the inputs whose run _start_early submitted
+        m.param.watch(self._start_early, list(SessionModel.INPUTS), precedence=AFTER_LIVE_CURVE)
         self._file_names()
         # The URL: a hidden text holds {query, count}; a change of it (from the server) makes the
         # browser replace its URL (history.replaceState).  Panel's Location sync is not used: it
@@ -494,10 +504,30 @@ class Dashboard(pn.viewable.Viewer):
                 self._runner.cancel()
                 done = on_session(self._finished)
                 flight.add_done_callback(lambda f, i=inputs: done(i, f.exception() or f.result()))
-            else:
+            elif inputs != self._early:
                 self._runner.request(inputs)
+            self._early = None
         else:
             self._finished(inputs, _safe(SessionModel.compute, inputs))
+
+    def _start_early(self, *_):
+        """(A served session, in the browser change's handler, while the change's reactions wait for its live
+        curve: runtime.AfterCurve.)  Submit the run of the new settings now, not when :meth:`request` runs
+        after the curve's hand-over: it waits for the curve anyway (LiveFirst), and the page's numbers come
+        0.3-0.4 s sooner (measured: started after the hand-over, the run's result reached the page just as
+        the benchmark's next change did, and the page's drawing of it held that change's curve 0.5-2 s).
+        Nothing on the page changes here; :meth:`request` does the rest (and does not submit it again)."""
+        if not self._server or not after_curve(self.model).deferring:
+            return
+        inputs = self.model.inputs()
+        try:
+            if SessionModel.cached(inputs) is not None or SessionModel.in_flight(inputs) is not None:
+                return
+            SessionModel.estimate_s(inputs)
+        except Exception:  # noqa: BLE001 - invalid settings: request() reports them
+            return
+        self._early = inputs
+        self._runner.request(inputs)
 
     def cancel(self):
         """Stop waiting for the run in progress and go back to the settings of the run shown (the
