@@ -504,30 +504,54 @@ def test_the_warm_up_computes_the_vehicles_railviz_warm_names(monkeypatch, caplo
     assert "'nosuch', not a vehicle file" in caplog.text
 
 
+class _PendingCurves:
+    """The live periodic curves of a test's served page: each asked for is a job whose computation the test
+    finishes (``finish(i, curve)``); ``close(ticks)`` finishes the rest and lets LiveFirst's counts end."""
+
+    def __init__(self, monkeypatch):
+        from concurrent.futures import Future
+
+        from railviz.dashboard import periodic_view
+        from railviz.dashboard.jobs import Job
+        self.jobs = []
+
+        def curve_job(inputs):
+            job = Job(("curve", len(self.jobs)))
+            job.future = Future()
+            self.jobs.append(job)
+            return job
+        monkeypatch.setattr(periodic_view, "curve_job", curve_job)
+
+    def finish(self, i, curve) -> None:
+        self.jobs[i].future.set_result(curve)
+
+    def close(self, ticks, curve) -> None:
+        from conftest import next_tick
+
+        from railviz.dashboard.jobs import LIVE
+        for job in self.jobs:
+            if not job.future.done():
+                job.future.set_result(curve)
+        while next_tick(ticks):
+            pass
+        LIVE.wait_idle(2.0)
+
+
 def test_a_served_page_draws_the_live_curve_before_the_other_views_react(model, monkeypatch):
     """In a served session a slider change hands the live periodic curve to the page first: the
     other views' reactions to the change (here the Passage's stale mark and the map's star) run on
     the turn of the event loop after the curve's, so that the event loop, then the browser, deal with
     the curve first; they still happen, for the settings of that moment."""
     pytest.importorskip("panel")
-    from concurrent.futures import Future
-
     from conftest import next_tick, served_document
 
     from railviz.dashboard import periodic_view
-    from railviz.dashboard.jobs import LIVE, Job
     from railviz.dashboard.passage import PassageView
     from railviz.dashboard.periodic import PeriodicCurve
     from railviz.figures.sweep import SweepFigure
 
-    jobs, stars = [], []
-
-    def curve_job(inputs):                  # the curve's computation, finished when the test says so
-        job = Job(("curve", len(jobs)))
-        job.future = Future()
-        jobs.append(job)
-        return job
-    monkeypatch.setattr(periodic_view, "curve_job", curve_job)
+    curves, stars = _PendingCurves(monkeypatch), []
+    jobs = curves.jobs
     monkeypatch.setattr(periodic_view.PeriodicView, "_move_marker",
                         lambda self, *_: stars.append(self.model.pad_stiffness))
     rows = tuple({"speed_kmh": v, "z_sl_mm": 1.0 + v / 1e3, "delta_dyn": 0.1, "contact_loss": False}
@@ -556,12 +580,7 @@ def test_a_served_page_draws_the_live_curve_before_the_other_views_react(model, 
             assert passage.stale and stars == [model.pad_stiffness]
             assert "earlier settings" in passage.notice.object or passage._notice_due
         finally:
-            for job in jobs:
-                if not job.future.done():
-                    job.future.set_result(PeriodicCurve(rows))
-            while next_tick(ticks):
-                pass
-            LIVE.wait_idle(2.0)
+            curves.close(ticks, PeriodicCurve(rows))
 
 
 def test_a_served_page_submits_the_run_at_the_change_and_marks_the_passage_after_the_curve(
@@ -570,23 +589,13 @@ def test_a_served_page_submits_the_run_at_the_change_and_marks_the_passage_after
     live curve anyway, LiveFirst: submitted after the curve's hand-over, its result reached the page 0.3-0.4 s
     later, just as the next change did), once; the Passage is marked stale after the curve's hand-over."""
     pytest.importorskip("panel")
-    from concurrent.futures import Future
-
     from conftest import next_tick, served_document
 
-    from railviz.dashboard import periodic_view
     from railviz.dashboard.app import Dashboard
-    from railviz.dashboard.jobs import LIVE, Job
     from railviz.dashboard.periodic import PeriodicCurve
 
-    jobs = []
-
-    def curve_job(inputs):
-        job = Job(("curve", len(jobs)))
-        job.future = Future()
-        jobs.append(job)
-        return job
-    monkeypatch.setattr(periodic_view, "curve_job", curve_job)
+    curves = _PendingCurves(monkeypatch)
+    jobs = curves.jobs
     rows = ({"speed_kmh": 40.0, "z_sl_mm": 1.0, "delta_dyn": 0.1, "contact_loss": False},)
     with served_document() as (_doc, ticks):
         d = Dashboard(model=SessionModel(speed_kmh=FAST, smooth=True))
@@ -607,9 +616,4 @@ def test_a_served_page_submits_the_run_at_the_change_and_marks_the_passage_after
             assert next_tick(ticks) == 1 and d.passage.stale              # then the views'
             assert submitted == [d.model.inputs()], "submitted once"
         finally:
-            for job in jobs:
-                if not job.future.done():
-                    job.future.set_result(PeriodicCurve(rows))
-            while next_tick(ticks):
-                pass
-            LIVE.wait_idle(2.0)
+            curves.close(ticks, PeriodicCurve(rows))
