@@ -137,9 +137,6 @@ class PeriodicView(pn.viewable.Viewer):
             # nothing for the figures, and the browser draws them once (with the new curve), not twice
             doc = pn.state.curdoc
             doc.add_timeout_callback(partial(self._dim_if_pending, doc), DIM_AFTER_MS)
-        else:
-            self._dim_if_pending()
-        if in_server():
             # pending for the heavier jobs until the page has it, not only while it is computed:
             # however long the curve takes (bounded in its process), then at most LIVE_FIRST_S for
             # the hand-over (a session gone never calls shown), then HANDOVER_GRACE_S once shown
@@ -158,6 +155,7 @@ class PeriodicView(pn.viewable.Viewer):
                 show(j)
             job.future.add_done_callback(computed)
         else:
+            self._dim_if_pending()
             wait([job.future])
             self._show(job)
 

@@ -20,7 +20,7 @@ import weakref
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import nullcontext
 from dataclasses import dataclass, field
-from functools import cache, partial
+from functools import cache, partial, wraps
 
 import panel as pn
 from panel.io.document import hold
@@ -268,6 +268,7 @@ class AfterCurve:
         """``model.param.watch(fn, names)`` at AFTER_LIVE_CURVE precedence, deferred while a curve is awaited."""
         order = next(_ORDER)
 
+        @wraps(fn)
         def react(*events):
             if self.deferring:
                 self._queue[order] = fn
