@@ -502,3 +502,118 @@ def test_the_warm_up_computes_the_vehicles_railviz_warm_names(monkeypatch, caplo
     with caplog.at_level("WARNING", logger="railviz"):
         assert warm_vehicles() == ["manchester1"]
     assert "'nosuch', not a vehicle file" in caplog.text
+
+
+class _PendingCurves:
+    """The live periodic curves of a test's served page: each asked for is a job whose computation the test
+    finishes (``finish(i, curve)``); ``close(ticks)`` finishes the rest and lets LiveFirst's counts end."""
+
+    def __init__(self, monkeypatch):
+        from concurrent.futures import Future
+
+        from railviz.dashboard import periodic_view
+        from railviz.dashboard.jobs import Job
+        self.jobs = []
+
+        def curve_job(inputs):
+            job = Job(("curve", len(self.jobs)))
+            job.future = Future()
+            self.jobs.append(job)
+            return job
+        monkeypatch.setattr(periodic_view, "curve_job", curve_job)
+
+    def finish(self, i, curve) -> None:
+        self.jobs[i].future.set_result(curve)
+
+    def close(self, ticks, curve) -> None:
+        from conftest import next_tick
+
+        from railviz.dashboard.jobs import LIVE
+        for job in self.jobs:
+            if not job.future.done():
+                job.future.set_result(curve)
+        while next_tick(ticks):
+            pass
+        LIVE.wait_idle(2.0)
+
+
+def test_a_served_page_draws_the_live_curve_before_the_other_views_react(model, monkeypatch):
+    """In a served session a slider change hands the live periodic curve to the page first: the
+    other views' reactions to the change (here the Passage's stale mark and the map's star) run on
+    the turn of the event loop after the curve's, so that the event loop, then the browser, deal with
+    the curve first; they still happen, for the settings of that moment."""
+    pytest.importorskip("panel")
+    from conftest import next_tick, served_document
+
+    from railviz.dashboard import periodic_view
+    from railviz.dashboard.passage import PassageView
+    from railviz.dashboard.periodic import PeriodicCurve
+    from railviz.figures.sweep import SweepFigure
+
+    curves, stars = _PendingCurves(monkeypatch), []
+    jobs = curves.jobs
+    monkeypatch.setattr(periodic_view.PeriodicView, "_move_marker",
+                        lambda self, *_: stars.append(self.model.pad_stiffness))
+    rows = tuple({"speed_kmh": v, "z_sl_mm": 1.0 + v / 1e3, "delta_dyn": 0.1, "contact_loss": False}
+                 for v in (40.0, 50.0))
+    with served_document() as (doc, ticks):
+        passage = PassageView(model=model, figures=False)
+        view = periodic_view.PeriodicView(SweepFigure(), model=model, auto_map=False)
+        try:
+            jobs[0].future.set_result(PeriodicCurve(rows))
+            while next_tick(ticks):
+                pass
+            assert view.curve is not None and not passage.stale and stars == []
+            model.pad_stiffness = 2 * model.pad_stiffness          # (a browser change's handler)
+            assert len(jobs) == 2 and view.pending
+            assert not passage.stale and stars == [], "the views reacted before the curve was handed over"
+            line = view.lines["z_sl_mm"].line.glyph
+            assert line.line_alpha == 1.0 and doc.timeouts          # faded only if the curve is late:
+            dims = [fn for _ms, fn in doc.timeouts if getattr(fn, "func", None) == view._dim_if_pending]
+            dims[-1]()
+            assert line.line_alpha < 1.0
+            jobs[1].future.set_result(PeriodicCurve(rows[:1]))   # computed: handed over on the next turn
+            assert next_tick(ticks) == 1
+            assert len(view.lines["z_sl_mm"].source.data["x"]) == 1 and not view.pending and line.line_alpha == 1.0
+            assert not passage.stale and stars == [], "the views reacted in the curve's turn"
+            assert next_tick(ticks) == 1                          # then the views, for these settings
+            assert passage.stale and stars == [model.pad_stiffness]
+            assert "earlier settings" in passage.notice.object or passage._notice_due
+        finally:
+            curves.close(ticks, PeriodicCurve(rows))
+
+
+def test_a_served_page_submits_the_run_at_the_change_and_marks_the_passage_after_the_curve(
+        shared_receptances, no_ground_response, monkeypatch):
+    """The passage run of a served page's slider change is submitted in the change's handler (it waits for the
+    live curve anyway, LiveFirst: submitted after the curve's hand-over, its result reached the page 0.3-0.4 s
+    later, just as the next change did), once; the Passage is marked stale after the curve's hand-over."""
+    pytest.importorskip("panel")
+    from conftest import next_tick, served_document
+
+    from railviz.dashboard.app import Dashboard
+    from railviz.dashboard.periodic import PeriodicCurve
+
+    curves = _PendingCurves(monkeypatch)
+    jobs = curves.jobs
+    rows = ({"speed_kmh": 40.0, "z_sl_mm": 1.0, "delta_dyn": 0.1, "contact_loss": False},)
+    with served_document() as (_doc, ticks):
+        d = Dashboard(model=SessionModel(speed_kmh=FAST, smooth=True))
+        try:
+            d._start_build()
+            d.model.finish(SessionModel.compute(d.model.inputs()), d.model.inputs())
+            for job in jobs:
+                job.future.set_result(PeriodicCurve(rows))
+            while next_tick(ticks):
+                pass
+            submitted = []
+            monkeypatch.setattr(d._runner, "request", submitted.append)
+            d.model.pad_stiffness = 2 * d.model.pad_stiffness           # (a browser change's handler)
+            assert submitted == [d.model.inputs()], "the run is submitted in the change's handler"
+            assert not d.passage.stale, "the Passage was marked before the curve's hand-over"
+            jobs[-1].future.set_result(PeriodicCurve(rows))
+            assert next_tick(ticks) == 1 and not d.passage.stale          # the curve's turn
+            assert next_tick(ticks) == 1 and d.passage.stale              # then the views'
+            assert submitted == [d.model.inputs()], "submitted once"
+        finally:
+            curves.close(ticks, PeriodicCurve(rows))
