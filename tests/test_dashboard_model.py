@@ -550,10 +550,14 @@ def test_a_served_page_draws_the_live_curve_before_the_other_views_react(model, 
     from railviz.dashboard.periodic import PeriodicCurve
     from railviz.figures.sweep import SweepFigure
 
-    curves, stars = _PendingCurves(monkeypatch), []
+    curves, moved = _PendingCurves(monkeypatch), []
     jobs = curves.jobs
+    # this view's star only: a view left by an earlier test in the process may move its own meanwhile
     monkeypatch.setattr(periodic_view.PeriodicView, "_move_marker",
-                        lambda self, *_: stars.append(self.model.pad_stiffness))
+                        lambda self, *_: moved.append((self, self.model.pad_stiffness)))
+
+    def stars():
+        return [v for who, v in moved if who is view]
     rows = tuple({"speed_kmh": v, "z_sl_mm": 1.0 + v / 1e3, "delta_dyn": 0.1, "contact_loss": False}
                  for v in (40.0, 50.0))
     with served_document() as (doc, ticks):
@@ -563,10 +567,10 @@ def test_a_served_page_draws_the_live_curve_before_the_other_views_react(model, 
             jobs[0].future.set_result(PeriodicCurve(rows))
             while next_tick(ticks):
                 pass
-            assert view.curve is not None and not passage.stale and stars == []
+            assert view.curve is not None and not passage.stale and stars() == []
             model.pad_stiffness = 2 * model.pad_stiffness          # (a browser change's handler)
             assert len(jobs) == 2 and view.pending
-            assert not passage.stale and stars == [], "the views reacted before the curve was handed over"
+            assert not passage.stale and stars() == [], "the views reacted before the curve was handed over"
             line = view.lines["z_sl_mm"].line.glyph
             assert line.line_alpha == 1.0 and doc.timeouts          # faded only if the curve is late:
             dims = [fn for _ms, fn in doc.timeouts if getattr(fn, "func", None) == view._dim_if_pending]
@@ -575,9 +579,9 @@ def test_a_served_page_draws_the_live_curve_before_the_other_views_react(model, 
             jobs[1].future.set_result(PeriodicCurve(rows[:1]))   # computed: handed over on the next turn
             assert next_tick(ticks) == 1
             assert len(view.lines["z_sl_mm"].source.data["x"]) == 1 and not view.pending and line.line_alpha == 1.0
-            assert not passage.stale and stars == [], "the views reacted in the curve's turn"
+            assert not passage.stale and stars() == [], "the views reacted in the curve's turn"
             assert next_tick(ticks) == 1                          # then the views, for these settings
-            assert passage.stale and stars == [model.pad_stiffness]
+            assert passage.stale and stars() == [model.pad_stiffness]
             assert "earlier settings" in passage.notice.object or passage._notice_due
         finally:
             curves.close(ticks, PeriodicCurve(rows))
