@@ -552,7 +552,7 @@ def test_a_served_page_draws_the_live_curve_before_the_other_views_react(model, 
 
     curves, moved = _PendingCurves(monkeypatch), []
     jobs = curves.jobs
-    # this view's star only: a view left by an earlier test in the process may move its own meanwhile
+    # this view's star only (a view left by an earlier test in the process may move its own meanwhile)
     monkeypatch.setattr(periodic_view.PeriodicView, "_move_marker",
                         lambda self, *_: moved.append((self, self.model.pad_stiffness)))
 
@@ -567,7 +567,8 @@ def test_a_served_page_draws_the_live_curve_before_the_other_views_react(model, 
             jobs[0].future.set_result(PeriodicCurve(rows))
             while next_tick(ticks):
                 pass
-            assert view.curve is not None and not passage.stale and stars() == []
+            assert view.curve is not None and not passage.stale
+            moved.clear()     # a V_c map cached by an earlier test in the process may have drawn the star at the start
             model.pad_stiffness = 2 * model.pad_stiffness          # (a browser change's handler)
             assert len(jobs) == 2 and view.pending
             assert not passage.stale and stars() == [], "the views reacted before the curve was handed over"
