@@ -19,6 +19,11 @@ from railviz_kernels.batch_lanes import LANE_WIDTHS
 
 SHORT = {"settings.line_length": 32.0}
 RTOL = 1e-10
+# a track of other structure for a sweep's queue: a hanging-sleeper zone, a joint, two cars, no ballast shear
+STRUCTURED = {"zone.hanging_sleepers": "20:0.3 21:0.8", "zone.start": 10.0, "zone.end": 14.0,
+              "excitation.joint_depth": 2e-3, "excitation.joint_length": 2.0, "excitation.joint_position": 16.0,
+              "consist.cars": 2, "consist.coupling_distance": 4.0, "track.ballast_shear_stiffness": 0.0,
+              "track.ballast_shear_damping": 0.0}
 CASES = {
     "irregularity": ("aln668", {"excitation.irregularity_psd": "fra4", "excitation.irregularity_seed": 3}),
     "joint": ("manchester1", {"excitation.joint_depth": 2e-3, "excitation.joint_length": 2.0,
@@ -286,11 +291,7 @@ def test_lane_refill_in_a_sweeps_rows(monkeypatch):
     """compute_rows (a sweep's queue) on 2 lanes with a hanging-sleeper zone, a joint and two cars,
     runs of 40 to 340 km/h (one run as long as eight): each row handed to on_row as its run ends,
     the longest last, equal to the row of its own run through the single-run kernel."""
-    over = {"zone.hanging_sleepers": "20:0.3 21:0.8", "zone.start": 10.0, "zone.end": 14.0,
-            "excitation.joint_depth": 2e-3, "excitation.joint_length": 2.0, "excitation.joint_position": 16.0,
-            "consist.cars": 2, "consist.coupling_distance": 4.0, "track.ballast_shear_stiffness": 0.0,
-            "track.ballast_shear_damping": 0.0}
-    sc = railviz.load_scenario("manchester1").with_overrides({**SHORT, **over})
+    sc = railviz.load_scenario("manchester1").with_overrides({**SHORT, **STRUCTURED})
     speeds = [40.0, 300.0, 340.0, 250.0, 200.0]
     monkeypatch.setattr(run, "lanes_balanced", lambda steps: 2)
     seen = []
@@ -303,6 +304,39 @@ def test_lane_refill_in_a_sweeps_rows(monkeypatch):
         for key, value in row.items():
             if key not in ("wall_s", "setup_s", "estimated_s"):        # times: not results
                 assert value == ref[key] or abs(value - ref[key]) <= RTOL * abs(ref[key]), key
+
+
+def test_a_shared_queue_on_a_track_of_other_structure():
+    """Two threads sharing one RunQueue through compute_rows (a thread pool's sweep) with a
+    hanging-sleeper zone, a joint, two cars and no ballast shear, 40-340 km/h: every row once,
+    equal to the row of its own run through the single-run kernel."""
+    import threading
+
+    sc = railviz.load_scenario("manchester1").with_overrides({**SHORT, **STRUCTURED})
+    speeds = [40.0, 120.0, 200.0, 250.0, 300.0, 340.0]
+    queue = batch.RunQueue(2, len(speeds))
+    got = {}
+
+    def work():
+        rows = runner.compute_rows(sc, speeds, run_queue=queue)
+        for k, row in enumerate(rows):
+            if row is not None:
+                assert k not in got
+                got[k] = row
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", railviz.RailvizWarning)
+        threads = [threading.Thread(target=work) for _ in range(2)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        alone = [simulate_many(sc, [v, v])[0].summary() for v in speeds]     # a pair: the single-run kernel
+    assert sorted(got) == list(range(len(speeds)))
+    for k, ref in enumerate(alone):
+        for key, value in got[k].items():
+            if key not in ("wall_s", "setup_s", "estimated_s"):        # times: not results
+                assert value == ref[key] or abs(value - ref[key]) <= RTOL * abs(ref[key]), (k, key)
 
 
 def test_a_batch_in_chunks_equals_one_call(eleven, monkeypatch):
