@@ -397,7 +397,8 @@ def _direct_steady_state(model, speed, ground=None):
 
 
 @pytest.mark.parametrize("case, speeds_kmh", [("aln668", (60.0, 248.0, 430.0)), ("manchester1", (143.0,)),
-                                              ("two cars", (250.0,)), ("soft clay", (180.0,))])
+                                              ("two cars", (250.0,)), ("soft clay", (180.0,)),
+                                              ("no ballast shear", (200.0,))])
 def test_steady_state_equals_the_direct_numpy_sum(case, speeds_kmh):
     """Every output of solve.steady_state (forces, rail under the wheels, the sleeper's and the
     block's histories, delta_dyn, z_sl) against :func:`_direct_steady_state` on both scenarios, a
@@ -411,7 +412,9 @@ def test_steady_state_equals_the_direct_numpy_sum(case, speeds_kmh):
 
         model, ground = ground_model(SC, load_soil("soft-clay"))
     else:
-        sc = SC.with_overrides({"consist.cars": 2}) if case == "two cars" else load_scenario(case)
+        over = {"two cars": {"consist.cars": 2},
+                "no ballast shear": {"track.ballast_shear_stiffness": 0.0, "track.ballast_shear_damping": 0.0}}
+        sc = SC.with_overrides(over[case]) if case in over else load_scenario(case)
         model = periodic_model(sc)
     for v in speeds_kmh:
         s = steady_state(model, v / 3.6, ground=ground)
