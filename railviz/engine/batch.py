@@ -129,7 +129,7 @@ class LaneBatch:
         else:
             got = shared.claim(max(1, int(regions)))
             held = np.arange(got.start, got.stop)
-            self._skip(0, got.start if len(got) else B)
+            self._skip(0, got.start)                      # an exhausted queue claims range(B, B)
             for b in held:
                 st.fill(b)
         start, frame_start = np.zeros(B + 1, np.int64), np.zeros(B + 1, np.int64)
@@ -182,8 +182,7 @@ class LaneBatch:
         while self._free and q[1] < B:
             nxt = int(q[1])
             if self._shared is not None:
-                got = self._shared.claim(1)
-                nxt = got.start if len(got) else B
+                nxt = self._shared.claim(1).start        # B: the queue is exhausted
                 self._skip(int(q[1]), nxt)
                 if nxt == B:
                     q[1] = B
