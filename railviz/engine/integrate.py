@@ -160,7 +160,8 @@ def start_state(p: Prepared, wheel_x0, speeds, n_steps, later: bool = False) -> 
     for w, *_ in exc.flats:
         if not 0 <= w < wheel_x0.size:
             raise SimulationError(f"excitation.flat_wheel = {w + 1} is not allowed: must be 1..{wheel_x0.size}")
-    prof_x0, prof_dx, prof = exc.sample(wheel_x0, speeds, float(dt), steps, runs=[0] if later else None)
+    now = min(B, 1) if later else B              # the problems whose rates and profiles are made now
+    prof_x0, prof_dx, prof = exc.sample(wheel_x0, speeds, float(dt), steps, runs=range(now))
     rough0 = prof[0, :, 0].copy()                # the heights at t = 0 (the same for every problem)
     ut, uv, F0, d0 = static_state(track, vm, wheel_x0, kh, rough0, fac.static_lu)
     sd, bd = track.hang_dofs
@@ -180,12 +181,12 @@ def start_state(p: Prepared, wheel_x0, speeds, n_steps, later: bool = False) -> 
     def profile(b: int) -> None:
         exc.sample_run(wheel_x0, float(speeds[b]), float(dt), int(steps[b]), prof_dx, prof, b)
 
-    for b in range(B if not later else min(B, 1)):
+    for b in range(now):
         rates(b)
     delta = np.tile(np.r_[d0, closure0], (B, 1))
     motion = Motion(wheel_x0, speeds, float(dt), steps, float(kh), prof_x0, prof_dx, prof, 1.0)
     filled = np.zeros(B, bool)
-    filled[:B if not later else min(B, 1)] = True
+    filled[:now] = True
     return Start(motion, State(u, v, a, uvv, vv, av, delta), ut, uv, F0, d0, filled, (profile, rates))
 
 
