@@ -622,3 +622,46 @@ def test_a_served_page_submits_the_run_at_the_change_and_marks_the_passage_after
             assert submitted == [d.model.inputs()], "submitted once"
         finally:
             curves.close(ticks, PeriodicCurve(rows))
+
+
+def test_a_served_pages_periodic_vc_gets_its_receptance_prediction(model, monkeypatch):
+    """The live curve is shown before the other views react (runtime.AfterCurve), the receptance's
+    request among them: the periodic V_c line asks for the shared midspan receptance itself and
+    names its prediction when it comes (it said "on its way" for good, found by a walk in chromium)."""
+    pytest.importorskip("panel")
+    from concurrent.futures import Future
+    from types import SimpleNamespace
+
+    from conftest import next_tick, served_document
+
+    from railviz.dashboard import periodic_view
+    from railviz.dashboard.jobs import Job
+    from railviz.dashboard.periodic import PeriodicCurve
+    from railviz.figures.sweep import SweepFigure
+
+    curves, asked = _PendingCurves(monkeypatch), []
+    rjob = Job(("receptance",))
+    rjob.future = Future()
+
+    def receptance_job(sc, excitation, pin=False):
+        asked.append(excitation)
+        return rjob
+
+    monkeypatch.setattr(periodic_view, "receptance_job", receptance_job, raising=False)
+    monkeypatch.setattr(periodic_view, "prediction_for",
+                        lambda sc: SimpleNamespace(speed_kmh=236.0) if rjob.finished else None)
+    rows = tuple({"speed_kmh": v, "z_sl_mm": 1.0 + v / 1e3, "delta_dyn": 0.1, "contact_loss": False}
+                 for v in (40.0, 50.0))
+    with served_document() as (doc, ticks):
+        view = periodic_view.PeriodicView(SweepFigure(), model=model, auto_map=False)
+        try:
+            curves.finish(0, PeriodicCurve(rows))
+            while next_tick(ticks):
+                pass
+            assert "on its way" in view.vc.object and asked == ["midspan"]
+            rjob.future.set_result(None)
+            while next_tick(ticks):
+                pass
+            assert "236 km/h" in view.vc.object and "on its way" not in view.vc.object
+        finally:
+            curves.close(ticks, PeriodicCurve(rows))

@@ -36,7 +36,7 @@ from railviz.dashboard.periodic import (
     map_key,
     own_point,
 )
-from railviz.dashboard.receptance import RECEPTANCES, prediction_for, receptance_key
+from railviz.dashboard.receptance import RECEPTANCES, prediction_for, receptance_job, receptance_key
 from railviz.dashboard.runtime import (
     DEFER_MAX_S,
     after_curve,
@@ -207,7 +207,9 @@ class PeriodicView(pn.viewable.Viewer):
         sc = SessionModel.receptance_scenario_for(self._snap)
         pred = prediction_for(sc)
         if pred is None:
-            rjob = RECEPTANCES.get(receptance_key(sc, "midspan"))
+            # served: asked for here (the shared job; the receptance view's own request comes after the
+            # curve's hand-over, runtime.AfterCurve, too late for a look-up to find it)
+            rjob = receptance_job(sc, "midspan") if in_server() else RECEPTANCES.get(receptance_key(sc, "midspan"))
             if rjob is not None and not rjob.finished and in_server():
                 rjob.future.add_done_callback(on_session(lambda *_a, j=self._job: j is self._job and self._vc_text()))
 
