@@ -7,6 +7,7 @@ digits as it takes to tell the value from a bound it is compared with).
 """
 from __future__ import annotations
 
+import difflib
 import reprlib
 
 MAX_SHOWN = 120           # characters of a user's value echoed in a message
@@ -48,6 +49,29 @@ def shown(value, limit: int = MAX_SHOWN) -> str:
     except Exception:                    # a repr that fails: say what it is
         text = f"<{type(value).__name__}>"
     return cut(text, limit)
+
+
+def accepted_names(name, allowed, aliases=None, rest: str = "", limit: int = 200, describe=None) -> str:
+    """What to write instead of an unknown ``name``, for the end of a one-line message: the closest
+    of ``allowed`` (:func:`difflib.get_close_matches`, case-insensitive; ``aliases`` maps other
+    spellings, such as a setting's long name, to the accepted name they stand for) and the full
+    list if it is at most ``limit`` characters, else ``rest`` (where to find them); ``describe``
+    (accepted name -> a few words) follows a suggestion in brackets.  Plain text:
+    ``"did you mean kp? accepted: V, kp, kb"`` ('' if there is nothing to say)."""
+    allowed = [str(a) for a in allowed]
+    aliases = {str(k): str(v) for k, v in (aliases or {}).items()}
+    spellings = {a.lower(): a for a in allowed} | {k.lower(): v for k, v in aliases.items()}
+    text = str(name).strip().lower()[:80]          # (a 70,000-character name is not compared whole)
+    hits = [text] if text in spellings else difflib.get_close_matches(text, list(spellings), n=6, cutoff=0.6)
+    close = list(dict.fromkeys(spellings[h] for h in hits))[:3]
+    close = [f"{c} ({(describe or {})[c]})" if c in (describe or {}) else c for c in close]
+    parts = [f"did you mean {' or '.join(close)}?"] if close else []
+    full = ", ".join(allowed)
+    if len(full) <= limit:
+        parts.append(f"accepted: {full}")
+    elif rest:
+        parts.append(rest)
+    return " ".join(parts)
 
 
 def number_text(x, bounds=()) -> str:

@@ -59,6 +59,7 @@ def test_unknown_scenario_lists_available():
 @pytest.mark.parametrize("key, value, fragments", [
     ("track.pad_stifness", 1e8, ["unknown key", "track.pad_stifness", "pad_stiffness"]),
     ("pad_stifness", 1e8, ["unknown key", "pad_stifness", "track.pad_stiffness"]),
+    ("balast_stiffness", 1e8, ["unknown key", "'balast_stiffness'; did you mean track.ballast_stiffness", "keys"]),
     ("train.speed", 1, ["unknown key", "train.speed", "track, vehicle, settings"]),
     ("settings.elements_per_bay", 2.5, ["settings.elements_per_bay", "2.5", "integer"]),
     ("settings.dt", 0.0, ["settings.dt", "= 0", "> 1e-07"]),

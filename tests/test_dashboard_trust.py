@@ -303,6 +303,24 @@ def test_a_repeated_link_parameter_says_which_value_is_used():
     assert msgs == ["V is given 2 times: the last value, 300, is used (the others: 200)"]
 
 
+def test_an_unknown_link_name_says_what_is_accepted():
+    """'?pad_stiffness=2e8' (the scenario's name, not the link's 'kp'): the one line names the link's
+    name for it with its unit, and every accepted name; a typo of a setting gets its closest names."""
+    from railviz.dashboard.app import URL_KEYS, url_state
+
+    state, msgs = url_state({"pad_stiffness": [b"2e8"], "V": [b"200"]})
+    assert state == {"speed_kmh": "200"} and len(msgs) == 1
+    (msg,) = msgs
+    assert "'pad_stiffness' ignored" in msg and "did you mean kp (Pad stiffness k_p, MN/m)?" in msg, msg
+    assert all(name in msg for name in URL_KEYS.values()) and "\n" not in msg and len(msg) < 300, msg
+    _, (typo,) = url_state({"Kb": [b"150"]})
+    assert "did you mean kb (" in typo, typo
+    _, (long_name,) = url_state({"x" * 5000: [b"1"]})
+    assert len(long_name) < 300 and "accepted: vehicle, V, kp" in long_name, long_name
+    (msg,) = SessionModel().apply_state({"balast_stiffness": "150"})
+    assert "'balast_stiffness' ignored; did you mean ballast_stiffness" in msg and "\n" not in msg, msg
+
+
 def test_empty_long_and_negative_zero_values_are_named_readably():
     m = SessionModel()
     msgs = m.apply_state({"vehicle": "", "speed_kmh": "1" * 70_000, "dt": "-0"})

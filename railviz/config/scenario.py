@@ -33,7 +33,7 @@ from railviz.config.params import (
     SECTIONS,
 )
 from railviz.config.paths import scenario_dir
-from railviz.errors import ScenarioError, UserError, number_text, shown
+from railviz.errors import ScenarioError, UserError, accepted_names, number_text, shown
 
 SCENARIO_DIR = scenario_dir()
 
@@ -234,8 +234,10 @@ def resolve_key(key: str) -> tuple[str, str]:
     if len(hits) == 1:
         return hits[0], key
     if not hits:
-        raise ScenarioError(f"unknown key {given}; use section.key with a section in {', '.join(SECTIONS)} "
-                            f"(e.g. track.pad_stiffness); see 'railviz keys'")
+        dotted_keys = {k: f"{s}.{k}" for s, cls in SECTIONS.items() for k in cls.param if k != "name"}
+        near = accepted_names(key, dotted_keys.values(), aliases=dotted_keys, limit=0)
+        raise ScenarioError(f"unknown key {given}; {near + ' ' if near else ''}use section.key with a section in "
+                            f"{', '.join(SECTIONS)} (e.g. track.pad_stiffness); see 'railviz keys'")
     raise ScenarioError(f"ambiguous key {given}: write it as one of {', '.join(f'{s}.{key}' for s in hits)}")
 
 

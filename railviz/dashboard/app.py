@@ -62,9 +62,11 @@ from railviz.dashboard.session import (
     SessionModel,
     error_message,
     format_dt,
+    label_parts,
     quoted,
     vehicle_choices,
 )
+from railviz.errors import accepted_names
 
 LOG = logging.getLogger("railviz.dashboard")
 SPINNER_DELAY_S = 0.35  # s: show the 'computing' spinner only for runs longer than this
@@ -83,6 +85,15 @@ URL_KEYS = {"vehicle": "vehicle", "speed_kmh": "V", "pad_stiffness": "kp", "ball
             "elements_per_bay": "epb", "rail_head": "rail", "irregularity_class": "class",
             "irregularity_seed": "seed", "cars": "cars", "track_variation": "track", "excitation": "exc",
             "axis": "axis", "sweep_range": "sweep", "sweep_step": "sweep_step", "refine": "refine"}
+
+
+def _meaning(setting: str) -> str:
+    """'Pad stiffness k_p, MN/m': what a link's name stands for (for a name the dashboard does not know)."""
+    name, unit = label_parts(SessionModel.param[setting].label)
+    return f"{name},{unit}" if unit else name
+
+
+URL_MEANING = {short: _meaning(long) for long, short in URL_KEYS.items()}
 
 INTRO = """
 # Why does a train/track system have a critical speed?
@@ -260,7 +271,8 @@ def url_state(args: dict) -> tuple[dict, list[str]]:
                 msgs.append(f"theme = {raw[:40]!r} ignored: the dashboard has one (light) theme")
             continue
         if name not in names:
-            msgs.append(f"unknown parameter {str(name)[:40]!r} ignored")
+            msgs.append(f"unknown parameter {str(name)[:40]!r} ignored; "
+                        f"{accepted_names(name, URL_KEYS.values(), aliases=URL_KEYS, describe=URL_MEANING)}")
             continue
         state[names[name]] = raw
     return state, msgs

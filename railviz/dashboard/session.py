@@ -48,7 +48,7 @@ from railviz.config.scenario import (
 )
 from railviz.dashboard.jobs import LIVE
 from railviz.engine.run import Layout, Result, estimate, layout, simulate
-from railviz.errors import UserError
+from railviz.errors import UserError, accepted_names
 from railviz_kernels.jit import compiles_in
 
 LOG = logging.getLogger("railviz.dashboard")
@@ -373,7 +373,8 @@ class SessionModel(param.Parameterized):
         msgs, new = [], {}
         for k, v in state.items():
             if k not in self.SETTINGS:
-                msgs.append(f"unknown setting {str(k)[:40]!r} ignored")
+                msgs.append(f"unknown setting {str(k)[:40]!r} ignored; "
+                            f"{accepted_names(k, self.SETTINGS, rest='SessionModel.SETTINGS lists them')}")
                 continue
             value, msg = self.check(k, v)
             if msg:
