@@ -92,11 +92,16 @@ def test_the_map_marker_follows_the_sliders_and_the_map_the_other_settings(view,
     p.request_map()
     res = p.map_result
     assert res is not None and len(res.x) == 3 and not p.map_stale
-    star = p.map_panels[0].own.data
-    assert star == {"x": [170e6], "y": [200e6]}
+    star = p.map_panels[0].own.data                 # in the sliders' units (MN/m), like the axes
+    assert star == {"x": [170.0], "y": [200.0]}
+    f = p.map_panels[0].figure
+    pad, ballast = m.param.pad_stiffness.bounds, m.param.ballast_stiffness.bounds
+    assert f.xaxis[0].axis_label.endswith("[MN/m]") and f.yaxis[0].axis_label.endswith("[MN/m]")
+    assert f.x_range.start < pad[0] < pad[1] < f.x_range.end < 1.5 * pad[1]          # the slider's range
+    assert f.y_range.start < ballast[0] < ballast[1] < f.y_range.end < 1.5 * ballast[1]
     m.param.update(pad_stiffness=300.0, ballast_stiffness=400.0)
-    assert p.map_panels[0].own.data == {"x": [300e6], "y": [400e6]}       # at once, no recompute
-    assert p.map_panels[1].own.data == {"x": [300e6], "y": [400e6]}
+    assert p.map_panels[0].own.data == {"x": [300.0], "y": [400.0]}       # at once, no recompute
+    assert p.map_panels[1].own.data == {"x": [300.0], "y": [400.0]}
     assert p.map_result is res and not p.map_stale
     # the map's centre point against the curve of its own settings (pad 310, ballast 410 MN/m)
     centre = res.critical_speed_kmh[1][1]

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from bokeh.document import Document
-from bokeh.models import ContourRenderer, Legend
+from bokeh.models import ContourRenderer, HoverTool, Legend
 
 import railviz
 from railviz.analysis.sweep import SweepResult, paper_speeds
@@ -201,15 +201,20 @@ def test_map_figure_heat_map_contours_and_own_point(tmp_path):
     res = synthetic_map()
     f = fig.MapFigure(res)
     p = f.z.figure
-    assert p.xaxis[0].axis_label == "track.pad_stiffness [N/m]" and p.yaxis[0].axis_label == f"{BALLAST} [N/m]"
+    # axes in MN/m (the dashboard sliders' unit; the result's x, y stay N/m)
+    assert p.xaxis[0].axis_label == "track.pad_stiffness [MN/m]" and p.yaxis[0].axis_label == f"{BALLAST} [MN/m]"
+    assert (p.x_range.start, p.x_range.end) == pytest.approx((50.0, 450.0))      # 100..400 MN/m, cells 100 wide
+    assert (p.y_range.start, p.y_range.end) == pytest.approx((50.0, 350.0))
+    tips = dict(next(t for t in p.tools if isinstance(t, HoverTool)).tooltips)
+    assert f"{BALLAST} [MN/m]" in tips and "track.pad_stiffness [MN/m]" in tips
     contours = [r for r in p.renderers if isinstance(r, ContourRenderer)]
     assert len(contours) == 1 and len(f.z.levels) >= 3
     lo, hi = np.nanmin(res.vc_array()), np.nanmax(res.vc_array())
     assert all(lo < v < hi for v in f.z.levels)
-    assert f.z.own.data == {"x": [1.7e8], "y": [2e8]}
+    assert f.z.own.data == {"x": [170.0], "y": [200.0]} and res.own_point == (1.7e8, 2e8)
     img = f.z.image.data["image"][0]
     assert img.shape == (3, 4) and np.all(np.isfinite(img))            # no NaN sent to the browser
-    assert list(f.z.no_peak.data["x"]) == [2e8] and list(f.z.no_peak.data["y"]) == [1e8]
+    assert list(f.z.no_peak.data["x"]) == [200.0] and list(f.z.no_peak.data["y"]) == [100.0]
     assert f.z.mapper.low == pytest.approx(np.nanmin(res.vc_array())) and f.z.mapper.high == pytest.approx(
         np.nanmax(res.vc_array()))
     out = tmp_path / "m.html"

@@ -6,6 +6,10 @@ in grey.
 :class:`~railviz.analysis.vc_map.MapResult`, each an image (one cell per grid point, colour bar
 in km/h), contour lines every few km/h (Bokeh's ``figure.contour``, masked where there is no
 peak), the star and a hover readout.  ``railviz map ... --plot FILE.html`` calls :func:`save`.
+
+The axes read in the units a user sets them in (:data:`DISPLAY_UNITS`: stiffnesses in MN/m like the
+dashboard's sliders, dampings in kN s/m); the result's values stay SI (its JSON and CSV), and
+:meth:`MapPanel.set_own` takes SI values too.
 """
 from __future__ import annotations
 
@@ -20,6 +24,14 @@ from railviz.figures.common import fig, hover, save_html
 PALETTE = "Viridis256"
 NO_PEAK_COLOR = "#bdbdbd"
 CONTOUR_STEPS = (1, 2, 5, 10, 20, 25, 50, 100)   # km/h between contour lines: the first giving <= 10 lines
+# an SI unit -> (the unit the figure shows, SI units in one of it): the sliders' MN/m for stiffnesses
+DISPLAY_UNITS = {"N/m": ("MN/m", 1e6), "N s/m": ("kN s/m", 1e3), "N/m^2": ("GPa", 1e9)}
+
+
+def display_unit(unit: str) -> tuple[str, float]:
+    """(unit shown, SI units per shown unit) of an axis in ``unit`` (itself and 1 if not in
+    :data:`DISPLAY_UNITS`): a value v [SI] is drawn at v / that."""
+    return DISPLAY_UNITS.get(unit, (unit, 1.0))
 
 
 def contour_levels(lo: float, hi: float, max_lines: int = 10) -> np.ndarray:
@@ -37,9 +49,11 @@ class MapPanel:
     def __init__(self, res, delta: bool = False, height: int = 420):
         name = "delta" if delta else "z_sl"
         title = "V_c from δ_dyn(V) [km/h]" if delta else "V_c from z_sl(V) [km/h]"
+        (x_unit, self.x_scale), (y_unit, self.y_scale) = display_unit(res.x_unit), display_unit(res.y_unit)
+        x_name, y_name = f"{res.x_key} [{x_unit}]", f"{res.y_key} [{y_unit}]"
         self.figure = p = fig(f"({'b' if delta else 'a'}) {res.scenario}: {title}, {_method(res)}",
-                              f"{res.x_key} [{res.x_unit}]", f"{res.y_key} [{res.y_unit}]", height=height)
-        x, y = np.asarray(res.x, float), np.asarray(res.y, float)
+                              x_name, y_name, height=height)
+        x, y = np.asarray(res.x, float) / self.x_scale, np.asarray(res.y, float) / self.y_scale
         z = res.vc_array(delta)
         dx, dy = x[1] - x[0], y[1] - y[0]
         ok = np.isfinite(z)
@@ -59,11 +73,11 @@ class MapPanel:
             self.contour = p.contour(x, y, np.ma.masked_invalid(z), self.levels, line_color="white",
                                      line_width=1.2, line_alpha=0.9, fill_color=None)
         x0, y0 = res.own_point
-        self.own = ColumnDataSource({"x": [float(x0)], "y": [float(y0)]}, name=f"map-{name}-own")
+        self.own = ColumnDataSource({"x": [], "y": []}, name=f"map-{name}-own")
         p.scatter("x", "y", source=self.own, marker="star", size=16, fill_color="white", line_color="black",
                   line_width=1.5)
         self._bounds = (x[0] - dx / 2, x[-1] + dx / 2, y[0] - dy / 2, y[-1] + dy / 2)
-        self.own_label = Label(x=float(x0), y=float(y0), text="", x_offset=8, text_font_size="11px",
+        self.own_label = Label(x=float(x[0]), y=float(y[0]), text="", x_offset=8, text_font_size="11px",
                                text_color="white", background_fill_color="black", background_fill_alpha=0.4)
         self._name = res.scenario
         p.add_layout(self.own_label)
@@ -71,12 +85,14 @@ class MapPanel:
         p.x_range = Range1d(float(x[0] - dx / 2), float(x[-1] + dx / 2))
         p.y_range = Range1d(float(y[0] - dy / 2), float(y[-1] + dy / 2))
         p.add_layout(ColorBar(color_mapper=self.mapper, title="V_c [km/h]", width=10), "right")
-        hover(p, [(res.x_key, "$x{0.000a}"), (res.y_key, "$y{0.000a}"), ("V_c [km/h]", "@image{0.0}")], [img])
+        hover(p, [(x_name, "$x{0.[00]a}"), (y_name, "$y{0.[00]a}"), ("V_c [km/h]", "@image{0.0}")], [img])
 
 
     def set_own(self, x0: float, y0: float, name: str | None = None) -> None:
-        """Move the star (and its label, ``name`` or the scenario's) to (x0, y0): the dashboard's
-        marker follows the sliders without recomputing the map."""
+        """Move the star (and its label, ``name`` or the scenario's) to (x0, y0) [SI, like the result's
+        values; drawn in the axes' units]: the dashboard's marker follows the sliders without
+        recomputing the map."""
+        x0, y0 = float(x0) / self.x_scale, float(y0) / self.y_scale
         x_lo, x_hi, y_lo, y_hi = self._bounds
         inside = x_lo <= x0 <= x_hi and y_lo <= y0 <= y_hi
         self.own.data = {"x": [float(x0)], "y": [float(y0)]}
