@@ -234,6 +234,47 @@ def test_flat_map_has_no_contours():
     assert not any(isinstance(r, ContourRenderer) for r in fig.MapPanel(res).figure.renderers)
 
 
+def test_where_another_peak_governs_is_marked_between_the_two_cells():
+    """Hand-made 3 x 2 map (coarse step 20 km/h): V_c jumps 216 -> 279 between (1, 0) and (2, 0),
+    where each cell's next peak is the other's V_c (two peaks trading places): that edge, and no
+    edge between cells whose V_c differ smoothly or by a jump no next peak explains."""
+    res = synthetic_map()
+    res.x, res.y, res.speeds_kmh = [1e8, 2e8, 3e8], [1e8, 2e8], list(range(40, 441, 20))
+    res.critical_speed_delta_kmh = [[210.0, 216.0, 279.0], [215.0, 221.0, 300.0]]
+    res.critical_speed_kmh = [[200.0, 205.0, 210.0], [210.0, 215.0, 220.0]]
+    res.other_peaks_delta_kmh = [[[[280.0, 0.3]], [[280.0, 0.33]], [[220.0, 0.38]]],
+                                 [[[100.0, 0.2]], [[100.0, 0.2]], []]]
+    assert res.peak_changes(delta=True) == [((1, 0), (2, 0))]
+    assert res.peak_changes(delta=False) == []                        # no next peaks known: nothing marked
+    from railviz.figures import vc_map as fig
+
+    panel = fig.MapPanel(res, delta=True)
+    assert panel.changes.data == {"x0": [250.0], "y0": [50.0], "x1": [250.0], "y1": [150.0]}    # MN/m
+    assert panel.cells.data["others"][1] == "280 km/h ×0.33" and panel.cells.data["vc"][2] == "279"
+    assert not fig.MapPanel(res).changes.data["x0"]
+
+
+def test_the_soft_ballast_jump_is_two_comparable_peaks_trading_places():
+    """aln668 at ballast 100 MN/m: V_c from delta_dyn jumps ~60 km/h between pad 225 and 250 MN/m
+    (the walk's note).  The map marks it, and the periodic sweeps of both points on the converged
+    grid (5 km/h, refined: another sampling and grid than the map's) show both peaks at each point,
+    within 1 % of each other in height: physics, not a missed peak."""
+    res = vc_map("aln668", f"{PAD}=2.25e8:2.5e8:2", f"{BALLAST}=1e8:1.25e8:2", workers=1)
+    a, b = res.critical_speed_delta_kmh[0]
+    assert b - a > 40 and ((0, 0), (1, 0)) in res.peak_changes(delta=True)
+    for pad in (2.25e8, 2.5e8):
+        sw = railviz.sweep("aln668", list(np.arange(180.0, 311.0, 5.0)), method="periodic", pad_stiffness=pad,
+                           ballast_stiffness=1e8)
+        rows = sw.all_rows
+        v = np.array([r["speed_kmh"] for r in rows])
+        d = np.array([r["delta_dyn"] for r in rows])
+        near = [d[np.abs(v - c) <= 12].max() for c in (a, b)]
+        interior = [d[(v > c - 12) & (v < c + 12)].max() > max(d[np.abs(v - c - 25) <= 5].max(),
+                                                                 d[np.abs(v - c + 25) <= 5].max()) for c in (a, b)]
+        assert all(interior), (pad, a, b)                            # a peak near each V_c at both points
+        assert abs(near[0] - near[1]) < 0.01 * max(near), (pad, near)
+
+
 def _sweep(method, peak):
     v = np.arange(100.0, 301.0, 10.0)
     z = 0.1 + np.exp(-((v - peak) / 20.0) ** 2)

@@ -39,6 +39,7 @@ from railviz.errors import UserError
 MAX_AXIS = MAX_MAP_AXIS      # points per map axis
 SPEC_HINT = "write KEY=FROM:TO:N, e.g. track.pad_stiffness=1e8:3e8:20"
 CURVE_KEYS = ("z_sl_mm", "delta_dyn")
+OTHER_PEAKS = 2          # the next most prominent peaks kept per grid point (where V_c would jump to)
 
 
 @dataclass(frozen=True)
@@ -117,6 +118,10 @@ class MapResult:
     pool: str = ""
     contact_loss: list = field(default_factory=list)  # rows of bool: the linear contact pulls somewhere
     warnings: list = field(default_factory=list)
+    # rows of [[speed_kmh, prominence / V_c's], ...]: each point's next most prominent peaks of the
+    # coarse curve (z_sl, delta_dyn; not in the JSON): where a neighbour's V_c may come from
+    other_peaks_kmh: list = field(default_factory=list)
+    other_peaks_delta_kmh: list = field(default_factory=list)
 
     @property
     def per_point_s(self) -> float:
@@ -127,6 +132,32 @@ class MapResult:
         """(len(y), len(x)) float array of V_c [km/h], NaN where there is none."""
         rows = self.critical_speed_delta_kmh if delta else self.critical_speed_kmh
         return np.array([[np.nan if v is None else v for v in r] for r in rows], float)
+
+    def peak_changes(self, delta: bool = False) -> list:
+        """Pairs ((i, j), (i2, j2)) of neighbouring grid points (x index, y index) whose V_c come
+        from different peaks of their curves: they differ by more than the coarse speed step and
+        one's V_c lies within that step of one of the other's :attr:`other_peaks_kmh` (two peaks
+        trading places: physics, not noise)."""
+        z = self.vc_array(delta)
+        others = self.other_peaks_delta_kmh if delta else self.other_peaks_kmh
+        if not others:
+            return []
+        tol = float(np.max(np.diff(self.speeds_kmh))) if len(self.speeds_kmh) > 1 else 0.0
+
+        def near(v, peaks):
+            return any(abs(v - s) <= tol for s, _ in peaks)
+
+        out = []
+        ny, nx = z.shape
+        for j in range(ny):
+            for i in range(nx):
+                for i2, j2 in ((i + 1, j), (i, j + 1)):
+                    if i2 >= nx or j2 >= ny or not (np.isfinite(z[j, i]) and np.isfinite(z[j2, i2])):
+                        continue
+                    a, b = z[j, i], z[j2, i2]
+                    if abs(a - b) > tol and (near(b, others[j][i]) or near(a, others[j2][i2])):
+                        out.append(((i, j), (i2, j2)))
+        return out
 
     def summary(self) -> dict:
         """The JSON object ``railviz map --json`` prints (promised keys first)."""
@@ -180,6 +211,13 @@ def golden_max(f, lo: float, best: float, hi: float, step: float = 1.0) -> float
     return round(lo + c * step, 6)
 
 
+def other_peaks(rows, key, exclude=()) -> list:
+    """[[speed_kmh, prominence / the dominant peak's], ...] of the :data:`OTHER_PEAKS` next most
+    prominent peaks of rows[key] over speed (the coarse curve; [] if it has one peak or none)."""
+    ranked = sw._ranked(rows, key, exclude)
+    return [[p.speed, round(p.prominence / ranked[0].prominence, 3)] for p in ranked[1:1 + OTHER_PEAKS]]
+
+
 def periodic_curve(model, speeds, step: float | None = 1.0, workers: int = 1) -> dict:
     """The periodic curve of one :class:`~railviz.periodic.solve.PeriodicModel` over ``speeds``
     [km/h] with its critical speeds: the coarse curve (on ``workers`` threads), then
@@ -187,7 +225,7 @@ def periodic_curve(model, speeds, step: float | None = 1.0, workers: int = 1) ->
     (``step`` None: the coarse peak).  {"rows": every steady state computed (ascending speed;
     speed_kmh, z_sl_mm [mm], delta_dyn, loss), "vc": V_c from z_sl, "vc_delta": from delta_dyn
     [km/h] or None, "n": steady states, "loss": the linear contact force falls below zero
-    somewhere}."""
+    somewhere, "others": (:func:`other_peaks` of z_sl, of delta_dyn)}."""
     from railviz.periodic.curve import steady_states
     from railviz.periodic.solve import steady_state
 
@@ -218,15 +256,16 @@ def periodic_curve(model, speeds, step: float | None = 1.0, workers: int = 1) ->
         else:
             out.append(golden_max(lambda v, key=key: at(v)[key], speeds[i - 1], speeds[i], speeds[i + 1], step))
     return {"rows": [memo[v] for v in sorted(memo)], "vc": out[0], "vc_delta": out[1], "n": len(memo),
-            "loss": any(r["loss"] for r in memo.values())}
+            "loss": any(r["loss"] for r in memo.values()), "others": tuple(other_peaks(rows, k) for k in CURVE_KEYS)}
 
 
 def periodic_point(model, speeds, step: float | None = 1.0) -> tuple:
     """(V_c from z_sl, V_c from delta_dyn [km/h] or None each, number of steady states, contact
-    loss anywhere) of one :class:`~railviz.periodic.solve.PeriodicModel` over ``speeds``
-    [km/h]: :func:`periodic_curve` on one thread."""
+    loss anywhere, (other peaks of z_sl, of delta_dyn)) of one
+    :class:`~railviz.periodic.solve.PeriodicModel` over ``speeds`` [km/h]: :func:`periodic_curve`
+    on one thread."""
     c = periodic_curve(model, speeds, step)
-    return c["vc"], c["vc_delta"], c["n"], c["loss"]
+    return c["vc"], c["vc_delta"], c["n"], c["loss"], c["others"]
 
 
 # -- planning: everything checked before anything runs -------------------------------------------
@@ -320,7 +359,7 @@ def run_map(plan: MapPlan, *, workers=None, progress=None, cache=True, cache_dir
     nx = len(plan.x.values)
     notes = []
     if plan.method == "periodic":
-        vz, vd, n_eval, loss, workers_used, pool_used = _run_periodic(plan, workers, progress, grid)
+        vz, vd, n_eval, loss, others, workers_used, pool_used = _run_periodic(plan, workers, progress, grid)
         if scheduler is not None or pool is not None:
             notes.append(f"{'scheduler' if scheduler is not None else 'pool'} is not used by the periodic method: "
                          f"it runs here on {workers_used} threads")
@@ -337,6 +376,7 @@ def run_map(plan: MapPlan, *, workers=None, progress=None, cache=True, cache_dir
         vz = [r.critical_speed_kmh for r in results]
         vd = [r.critical_speed_delta_kmh for r in results]
         loss = [any(row["contact_loss"] for row in r.all_rows) for r in results]
+        others = [tuple(other_peaks(r.rows, k, r.aliased_speeds_kmh) for k in CURVE_KEYS) for r in results]
         n_eval = batch.n_cached + batch.n_computed
         workers_used, pool_used = batch.workers, batch.pool
         notes += results[0].warnings if results else []
@@ -347,7 +387,7 @@ def run_map(plan: MapPlan, *, workers=None, progress=None, cache=True, cache_dir
     return MapResult(plan.base.name, plan.x.key, plan.y.key, list(plan.x.values), list(plan.y.values), rows(vz),
                      rows(vd), plan.method, time.perf_counter() - t0, plan.x.unit, plan.y.unit,
                      (_own(plan.base, plan.x), _own(plan.base, plan.y)), list(plan.speeds), n_eval, workers_used,
-                     pool_used, rows(loss), notes)
+                     pool_used, rows(loss), notes, rows([o[0] for o in others]), rows([o[1] for o in others]))
 
 
 def _run_periodic(plan: MapPlan, workers, progress, grid=None):
@@ -375,8 +415,8 @@ def _run_periodic(plan: MapPlan, workers, progress, grid=None):
         else:
             with ThreadPoolExecutor(workers) as ex:
                 got = list(ex.map(one, plan.scenarios))
-    return ([g[0] for g in got], [g[1] for g in got], sum(g[2] for g in got), [g[3] for g in got], workers,
-            "threads")
+    return ([g[0] for g in got], [g[1] for g in got], sum(g[2] for g in got), [g[3] for g in got],
+            [g[4] for g in got], workers, "threads")
 
 
 def vc_map(scenario, x, y, speeds=None, *, method="periodic", workers=None, progress=None, refine=True,

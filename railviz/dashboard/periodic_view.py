@@ -319,7 +319,9 @@ class PeriodicView(pn.viewable.Viewer):
         self.map_status.object = esc(
             f"V_c over pad × ballast stiffness ({MAP_N} × {MAP_N}, linear periodic steady state, {res.wall_s:.1f} s; "
             "the star is the session's point and follows the sliders; the map is recomputed when another setting "
-            "changes)")
+            "changes)" + (". Across a dashed orange edge another peak of the curve governs: two peaks of comparable "
+                          "prominence trade places there (the hover lists each point's next peaks)"
+                          if any(p.changes.data["x0"] for p in self.map_panels) else ""))
 
     def _move_marker(self, *_):
         x, y = own_point(self.model.inputs())

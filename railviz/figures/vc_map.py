@@ -1,6 +1,8 @@
 """The critical-speed map: V_c [km/h] over two scenario values as a heat map with contour lines,
 the scenario's own point marked (a white star), grid points without a peak in the speed range
-in grey.
+in grey, and dashed orange edges between neighbouring points whose V_c come from different peaks
+of their curves (:meth:`~railviz.analysis.vc_map.MapResult.peak_changes`: two peaks of comparable
+prominence trading places; the hover lists each point's next peaks).
 
 :class:`MapFigure` is the pair V_c from z_sl and V_c from delta_dyn of a
 :class:`~railviz.analysis.vc_map.MapResult`, each an image (one cell per grid point, colour bar
@@ -17,12 +19,13 @@ import math
 
 import numpy as np
 from bokeh.layouts import row
-from bokeh.models import ColorBar, ColumnDataSource, Label, LinearColorMapper, Range1d
+from bokeh.models import ColorBar, ColumnDataSource, Label, Legend, LegendItem, LinearColorMapper, Range1d
 
 from railviz.figures.common import fig, hover, save_html
 
 PALETTE = "Viridis256"
 NO_PEAK_COLOR = "#bdbdbd"
+CHANGE_COLOR = "#ff6f00"                          # the edges where another peak of the curve takes over
 CONTOUR_STEPS = (1, 2, 5, 10, 20, 25, 50, 100)   # km/h between contour lines: the first giving <= 10 lines
 # an SI unit -> (the unit the figure shows, SI units in one of it): the sliders' MN/m for stiffnesses
 DISPLAY_UNITS = {"N/m": ("MN/m", 1e6), "N s/m": ("kN s/m", 1e3), "N/m^2": ("GPa", 1e9)}
@@ -64,7 +67,7 @@ class MapPanel:
         self.mapper = LinearColorMapper(palette=PALETTE, low=lo, high=hi)
         self.image = ColumnDataSource({"image": [np.where(ok, z, lo)], "x": [x[0] - dx / 2], "y": [y[0] - dy / 2],
                                        "dw": [x[-1] - x[0] + dx], "dh": [y[-1] - y[0] + dy]}, name=f"map-{name}")
-        img = p.image(image="image", x="x", y="y", dw="dw", dh="dh", source=self.image, color_mapper=self.mapper)
+        p.image(image="image", x="x", y="y", dw="dw", dh="dh", source=self.image, color_mapper=self.mapper)
         yy, xx = np.meshgrid(y, x, indexing="ij")
         self.no_peak = ColumnDataSource({"x": xx[~ok], "y": yy[~ok]}, name=f"map-{name}-no-peak")
         p.rect("x", "y", width=dx, height=dy, source=self.no_peak, fill_color=NO_PEAK_COLOR, line_color=None)
@@ -85,7 +88,18 @@ class MapPanel:
         p.x_range = Range1d(float(x[0] - dx / 2), float(x[-1] + dx / 2))
         p.y_range = Range1d(float(y[0] - dy / 2), float(y[-1] + dy / 2))
         p.add_layout(ColorBar(color_mapper=self.mapper, title="V_c [km/h]", width=10), "right")
-        hover(p, [(x_name, "$x{0.[00]a}"), (y_name, "$y{0.[00]a}"), ("V_c [km/h]", "@image{0.0}")], [img])
+        self.cells = ColumnDataSource(_cells(res, delta, xx, yy), name=f"map-{name}-cells")
+        hit = p.rect("x", "y", width=dx, height=dy, source=self.cells, fill_alpha=0, line_alpha=0)
+        self.changes = ColumnDataSource(_change_segments(res.peak_changes(delta), x, y),
+                                        name=f"map-{name}-peak-change")
+        if self.changes.data["x0"]:
+            seg = p.segment("x0", "y0", "x1", "y1", source=self.changes, line_color=CHANGE_COLOR, line_width=3,
+                            line_dash="dashed")
+            p.add_layout(Legend(items=[LegendItem(label="another peak of the curve governs across the dashed line",
+                                                  renderers=[seg])], label_text_font_size="10px", padding=2,
+                                margin=2, border_line_alpha=0), "below")
+        hover(p, [(x_name, "@x{0.[00]}"), (y_name, "@y{0.[00]}"), ("V_c [km/h]", "@vc"),
+                  ("next peaks (prominence vs V_c's)", "@others")], [hit])
 
 
     def set_own(self, x0: float, y0: float, name: str | None = None) -> None:
@@ -97,6 +111,29 @@ class MapPanel:
         inside = x_lo <= x0 <= x_hi and y_lo <= y0 <= y_hi
         self.own.data = {"x": [float(x0)], "y": [float(y0)]}
         self.own_label.update(x=float(x0), y=float(y0), text=f" {name or self._name}" if inside else "")
+
+
+def _cells(res, delta: bool, xx, yy) -> dict:
+    """One row per grid point (axes' units) for the hover: V_c and the next peaks as text."""
+    z = res.vc_array(delta)
+    others = (res.other_peaks_delta_kmh if delta else res.other_peaks_kmh) or [[[]] * z.shape[1]] * z.shape[0]
+    text = [", ".join(f"{v:.0f} km/h ×{r:.2f}" for v, r in cell) or "none" for row in others for cell in row]
+    return {"x": xx.ravel(), "y": yy.ravel(), "vc": [f"{v:.0f}" if np.isfinite(v) else "no peak" for v in z.ravel()],
+            "others": text}
+
+
+def _change_segments(pairs, x, y) -> dict:
+    """The shared cell edges of neighbouring grid points ((i, j), (i2, j2)) (x, y: the axes' values)."""
+    hx, hy = (x[1] - x[0]) / 2, (y[1] - y[0]) / 2
+    seg = {"x0": [], "y0": [], "x1": [], "y1": []}
+    for (i, j), (i2, _j2) in pairs:
+        if i2 != i:                             # side by side: the vertical edge between them
+            xs, ys = (x[i] + hx, x[i] + hx), (y[j] - hy, y[j] + hy)
+        else:
+            xs, ys = (x[i] - hx, x[i] + hx), (y[j] + hy, y[j] + hy)
+        for k, v in zip(("x0", "x1", "y0", "y1"), (*xs, *ys)):
+            seg[k].append(float(v))
+    return seg
 
 
 def _method(res) -> str:
