@@ -665,3 +665,45 @@ def test_a_served_pages_periodic_vc_gets_its_receptance_prediction(model, monkey
             assert "236 km/h" in view.vc.object and "on its way" not in view.vc.object
         finally:
             curves.close(ticks, PeriodicCurve(rows))
+
+
+def test_a_message_to_a_closed_page_is_one_log_line_not_a_traceback(monkeypatch, caplog):
+    """A page closed while its session writes a patch: Panel has started the message's frames as
+    separate tornado writes, the first fails on the closed stream and its task, never awaited,
+    used to end in asyncio's 'Task exception was never retrieved' with a WebSocketClosedError
+    traceback (chromium walk).  On the loop start_server ran on, that exception is one info line;
+    any other unretrieved exception is still reported in full."""
+    import asyncio
+    import gc
+    import logging
+
+    from tornado.websocket import WebSocketClosedError
+
+    from railviz.dashboard import app, runtime
+
+    monkeypatch.setattr(runtime, "start", lambda **kw: None)      # no pools, no warm-up: the loop's hook only
+    caplog.set_level(logging.INFO, logger="railviz.dashboard")
+
+    async def closed_write():                                     # tornado's write_message on a closed stream
+        raise WebSocketClosedError()
+
+    async def other():
+        raise ZeroDivisionError("a real fault")
+
+    async def page_closes():
+        app.start_server()
+        tasks = [asyncio.ensure_future(closed_write()), asyncio.ensure_future(other())]
+        await asyncio.sleep(0.01)
+        assert all(t.done() for t in tasks)
+
+    loop = asyncio.new_event_loop()
+    try:
+        loop.run_until_complete(page_closes())
+        gc.collect()                                              # the orphaned tasks report their exceptions
+    finally:
+        loop.close()
+    records = [(r.name, r.getMessage(), r.exc_info or r.__dict__.get("exception")) for r in caplog.records]
+    unretrieved = [m for name, m, _ in records if "never retrieved" in m]
+    assert len(unretrieved) == 1 and "ZeroDivisionError" in str(caplog.text), caplog.text
+    assert "WebSocketClosedError" not in caplog.text, caplog.text
+    assert sum("a page that had closed was dropped" in m for _, m, _ in records) == 1

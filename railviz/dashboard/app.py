@@ -40,6 +40,7 @@ from railviz.dashboard.controls import Controls
 from railviz.dashboard.critical import CriticalSpeedView, sweep_job, sweep_request
 from railviz.dashboard.export import csv_file, file_stem, html_file
 from railviz.dashboard.ground import GroundView
+from railviz.dashboard.jobs import ServerStopping
 from railviz.dashboard.passage import PassageView
 from railviz.dashboard.periodic import curve_job, map_job
 from railviz.dashboard.receptance import ReceptanceView, receptance_job
@@ -159,6 +160,9 @@ def _warm():
     for label, step in first + later:
         try:
             step()
+        except ServerStopping:            # the server is shutting down: nothing failed
+            LOG.warning("railviz: warm-up stopped (the server is stopping) before: %s", label)
+            return
         except Exception:  # noqa: BLE001 - warming is best effort; sessions report their own errors
             LOG.exception("railviz: a warm-up step failed")
         else:
@@ -209,11 +213,12 @@ class QuietLocation(Location):
 
 
 def start_server() -> None:
-    """Once per server process (``app.py`` calls it; idempotent): long links, BLAS limit, pools,
-    warm-up."""
+    """Once per server process (``app.py`` calls it; idempotent): long links, no traceback for a
+    message to a closed page, BLAS limit, pools, warm-up."""
     allow_long_links()
     if TIMING and not any(getattr(cb, "railviz", False) for cb in gc.callbacks):
         gc.callbacks.append(_log_gc)
+    runtime.quiet_closed_pages()
     runtime.start(warm=_warm, live_in_process=True)
 
 

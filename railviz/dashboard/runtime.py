@@ -132,6 +132,40 @@ def keep_built_objects() -> None:
     gc.freeze()
 
 
+def quiet_closed_pages(loop=None) -> None:
+    """On the server's event loop (``loop``, default the running or current one; idempotent): a
+    message to a page that has just closed is dropped with one log line instead of a traceback.
+
+    When a page closes while its session writes a patch, Panel (``dispatch_tornado``) has started
+    the message's frames as separate writes: the first fails on the closed stream, the next raises
+    at once, and the first write's task, never awaited, ends in asyncio's "Task exception was never
+    retrieved" with a ``WebSocketClosedError`` traceback.  Only that exception is caught; every
+    other one goes to the handler the loop had."""
+    import asyncio
+
+    from tornado.websocket import WebSocketClosedError
+
+    if loop is None:
+        try:
+            loop = asyncio.get_running_loop()
+        except RuntimeError:
+            loop = asyncio.get_event_loop_policy().get_event_loop()
+    previous = loop.get_exception_handler()
+    if getattr(previous, "railviz", False):
+        return
+
+    def handler(loop, context):
+        if isinstance(context.get("exception"), WebSocketClosedError):
+            LOG.info("railviz: a message to a page that had closed was dropped")
+        elif previous is not None:
+            previous(loop, context)
+        else:
+            loop.default_exception_handler(context)
+
+    handler.railviz = True
+    loop.set_exception_handler(handler)
+
+
 def release_objects(session_context) -> None:
     """A session was closed: let the next full collection see (and free) its objects."""
     gc.unfreeze()
