@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from bokeh.document import Document
-from bokeh.models import ContourRenderer, Legend
+from bokeh.models import ContourRenderer, HoverTool, Legend
 
 import railviz
 from railviz.analysis.sweep import SweepResult, paper_speeds
@@ -201,15 +201,20 @@ def test_map_figure_heat_map_contours_and_own_point(tmp_path):
     res = synthetic_map()
     f = fig.MapFigure(res)
     p = f.z.figure
-    assert p.xaxis[0].axis_label == "track.pad_stiffness [N/m]" and p.yaxis[0].axis_label == f"{BALLAST} [N/m]"
+    # axes in MN/m (the dashboard sliders' unit; the result's x, y stay N/m)
+    assert p.xaxis[0].axis_label == "track.pad_stiffness [MN/m]" and p.yaxis[0].axis_label == f"{BALLAST} [MN/m]"
+    assert (p.x_range.start, p.x_range.end) == pytest.approx((50.0, 450.0))      # 100..400 MN/m, cells 100 wide
+    assert (p.y_range.start, p.y_range.end) == pytest.approx((50.0, 350.0))
+    tips = dict(next(t for t in p.tools if isinstance(t, HoverTool)).tooltips)
+    assert f"{BALLAST} [MN/m]" in tips and "track.pad_stiffness [MN/m]" in tips
     contours = [r for r in p.renderers if isinstance(r, ContourRenderer)]
     assert len(contours) == 1 and len(f.z.levels) >= 3
     lo, hi = np.nanmin(res.vc_array()), np.nanmax(res.vc_array())
     assert all(lo < v < hi for v in f.z.levels)
-    assert f.z.own.data == {"x": [1.7e8], "y": [2e8]}
+    assert f.z.own.data == {"x": [170.0], "y": [200.0]} and res.own_point == (1.7e8, 2e8)
     img = f.z.image.data["image"][0]
     assert img.shape == (3, 4) and np.all(np.isfinite(img))            # no NaN sent to the browser
-    assert list(f.z.no_peak.data["x"]) == [2e8] and list(f.z.no_peak.data["y"]) == [1e8]
+    assert list(f.z.no_peak.data["x"]) == [200.0] and list(f.z.no_peak.data["y"]) == [100.0]
     assert f.z.mapper.low == pytest.approx(np.nanmin(res.vc_array())) and f.z.mapper.high == pytest.approx(
         np.nanmax(res.vc_array()))
     out = tmp_path / "m.html"
@@ -227,6 +232,47 @@ def test_flat_map_has_no_contours():
     res = synthetic_map()
     res.critical_speed_kmh = [[200.0] * 4 for _ in range(3)]
     assert not any(isinstance(r, ContourRenderer) for r in fig.MapPanel(res).figure.renderers)
+
+
+def test_where_another_peak_governs_is_marked_between_the_two_cells():
+    """Hand-made 3 x 2 map (coarse step 20 km/h): V_c jumps 216 -> 279 between (1, 0) and (2, 0),
+    where each cell's next peak is the other's V_c (two peaks trading places): that edge, and no
+    edge between cells whose V_c differ smoothly or by a jump no next peak explains."""
+    res = synthetic_map()
+    res.x, res.y, res.speeds_kmh = [1e8, 2e8, 3e8], [1e8, 2e8], list(range(40, 441, 20))
+    res.critical_speed_delta_kmh = [[210.0, 216.0, 279.0], [215.0, 221.0, 300.0]]
+    res.critical_speed_kmh = [[200.0, 205.0, 210.0], [210.0, 215.0, 220.0]]
+    res.other_peaks_delta_kmh = [[[[280.0, 0.3]], [[280.0, 0.33]], [[220.0, 0.38]]],
+                                 [[[100.0, 0.2]], [[100.0, 0.2]], []]]
+    assert res.peak_changes(delta=True) == [((1, 0), (2, 0))]
+    assert res.peak_changes(delta=False) == []                        # no next peaks known: nothing marked
+    from railviz.figures import vc_map as fig
+
+    panel = fig.MapPanel(res, delta=True)
+    assert panel.changes.data == {"x0": [250.0], "y0": [50.0], "x1": [250.0], "y1": [150.0]}    # MN/m
+    assert panel.cells.data["others"][1] == "280 km/h ×0.33" and panel.cells.data["vc"][2] == "279"
+    assert not fig.MapPanel(res).changes.data["x0"]
+
+
+def test_the_soft_ballast_jump_is_two_comparable_peaks_trading_places():
+    """aln668 at ballast 100 MN/m: V_c from delta_dyn jumps ~60 km/h between pad 225 and 250 MN/m
+    (the walk's note).  The map marks it, and the periodic sweeps of both points on the converged
+    grid (5 km/h, refined: another sampling and grid than the map's) show both peaks at each point,
+    within 1 % of each other in height: physics, not a missed peak."""
+    res = vc_map("aln668", f"{PAD}=2.25e8:2.5e8:2", f"{BALLAST}=1e8:1.25e8:2", workers=1)
+    a, b = res.critical_speed_delta_kmh[0]
+    assert b - a > 40 and ((0, 0), (1, 0)) in res.peak_changes(delta=True)
+    for pad in (2.25e8, 2.5e8):
+        sw = railviz.sweep("aln668", list(np.arange(180.0, 311.0, 5.0)), method="periodic", pad_stiffness=pad,
+                           ballast_stiffness=1e8)
+        rows = sw.all_rows
+        v = np.array([r["speed_kmh"] for r in rows])
+        d = np.array([r["delta_dyn"] for r in rows])
+        near = [d[np.abs(v - c) <= 12].max() for c in (a, b)]
+        interior = [d[(v > c - 12) & (v < c + 12)].max() > max(d[np.abs(v - c - 25) <= 5].max(),
+                                                                 d[np.abs(v - c + 25) <= 5].max()) for c in (a, b)]
+        assert all(interior), (pad, a, b)                            # a peak near each V_c at both points
+        assert abs(near[0] - near[1]) < 0.01 * max(near), (pad, near)
 
 
 def _sweep(method, peak):

@@ -40,6 +40,7 @@ from railviz.dashboard.controls import Controls
 from railviz.dashboard.critical import CriticalSpeedView, sweep_job, sweep_request
 from railviz.dashboard.export import csv_file, file_stem, html_file
 from railviz.dashboard.ground import GroundView
+from railviz.dashboard.jobs import ServerStopping
 from railviz.dashboard.passage import PassageView
 from railviz.dashboard.periodic import curve_job, map_job
 from railviz.dashboard.receptance import ReceptanceView, receptance_job
@@ -62,9 +63,11 @@ from railviz.dashboard.session import (
     SessionModel,
     error_message,
     format_dt,
+    label_parts,
     quoted,
     vehicle_choices,
 )
+from railviz.errors import accepted_names
 
 LOG = logging.getLogger("railviz.dashboard")
 SPINNER_DELAY_S = 0.35  # s: show the 'computing' spinner only for runs longer than this
@@ -83,6 +86,15 @@ URL_KEYS = {"vehicle": "vehicle", "speed_kmh": "V", "pad_stiffness": "kp", "ball
             "elements_per_bay": "epb", "rail_head": "rail", "irregularity_class": "class",
             "irregularity_seed": "seed", "cars": "cars", "track_variation": "track", "excitation": "exc",
             "axis": "axis", "sweep_range": "sweep", "sweep_step": "sweep_step", "refine": "refine"}
+
+
+def _meaning(setting: str) -> str:
+    """'Pad stiffness k_p, MN/m': what a link's name stands for (for a name the dashboard does not know)."""
+    name, unit = label_parts(SessionModel.param[setting].label)
+    return f"{name},{unit}" if unit else name
+
+
+URL_MEANING = {short: _meaning(long) for long, short in URL_KEYS.items()}
 
 INTRO = """
 # Why does a train/track system have a critical speed?
@@ -148,6 +160,9 @@ def _warm():
     for label, step in first + later:
         try:
             step()
+        except ServerStopping:            # the server is shutting down: nothing failed
+            LOG.warning("railviz: warm-up stopped (the server is stopping) before: %s", label)
+            return
         except Exception:  # noqa: BLE001 - warming is best effort; sessions report their own errors
             LOG.exception("railviz: a warm-up step failed")
         else:
@@ -198,11 +213,12 @@ class QuietLocation(Location):
 
 
 def start_server() -> None:
-    """Once per server process (``app.py`` calls it; idempotent): long links, BLAS limit, pools,
-    warm-up."""
+    """Once per server process (``app.py`` calls it; idempotent): long links, no traceback for a
+    message to a closed page, BLAS limit, pools, warm-up."""
     allow_long_links()
     if TIMING and not any(getattr(cb, "railviz", False) for cb in gc.callbacks):
         gc.callbacks.append(_log_gc)
+    runtime.quiet_closed_pages()
     runtime.start(warm=_warm, live_in_process=True)
 
 
@@ -260,7 +276,8 @@ def url_state(args: dict) -> tuple[dict, list[str]]:
                 msgs.append(f"theme = {raw[:40]!r} ignored: the dashboard has one (light) theme")
             continue
         if name not in names:
-            msgs.append(f"unknown parameter {str(name)[:40]!r} ignored")
+            msgs.append(f"unknown parameter {str(name)[:40]!r} ignored; "
+                        f"{accepted_names(name, URL_KEYS.values(), aliases=URL_KEYS, describe=URL_MEANING)}")
             continue
         state[names[name]] = raw
     return state, msgs
