@@ -289,16 +289,17 @@ def test_a_thread_pools_sweep_shares_each_scenarios_queue(monkeypatch):
 
 def test_lane_refill_in_a_sweeps_rows(monkeypatch):
     """compute_rows (a sweep's queue) on 2 lanes with a hanging-sleeper zone, a joint and two cars,
-    runs of 40 to 340 km/h (one run as long as eight): each row handed to on_row as its run ends,
-    the longest last, equal to the row of its own run through the single-run kernel."""
+    runs of 80 to 450 km/h (the first longer than the other four together): each row handed to
+    on_row as its run ends, the longest last, equal to the row of its own run through the
+    single-run kernel."""
     sc = railviz.load_scenario("manchester1").with_overrides({**SHORT, **STRUCTURED})
-    speeds = [40.0, 300.0, 340.0, 250.0, 200.0]
+    speeds = [80.0, 300.0, 450.0, 340.0, 400.0]
     monkeypatch.setattr(run, "lanes_balanced", lambda steps: 2)
     seen = []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", railviz.RailvizWarning)
         rows = runner.compute_rows(sc, speeds, on_row=lambda k, row: seen.append(k))
-        alone = [simulate_many(sc, [v, v])[0].summary() for v in speeds]     # a pair: the single-run kernel
+        alone = [r.summary() for r in simulate_many(sc, speeds)]      # in pairs: the single-run kernel
     assert sorted(seen) == list(range(5)) and seen[-1] == 0
     for row, ref in zip(rows, alone):
         for key, value in row.items():
@@ -308,12 +309,12 @@ def test_lane_refill_in_a_sweeps_rows(monkeypatch):
 
 def test_a_shared_queue_on_a_track_of_other_structure():
     """Two threads sharing one RunQueue through compute_rows (a thread pool's sweep) with a
-    hanging-sleeper zone, a joint, two cars and no ballast shear, 40-340 km/h: every row once,
+    hanging-sleeper zone, a joint, two cars and no ballast shear, 80-450 km/h: every row once,
     equal to the row of its own run through the single-run kernel."""
     import threading
 
     sc = railviz.load_scenario("manchester1").with_overrides({**SHORT, **STRUCTURED})
-    speeds = [40.0, 120.0, 200.0, 250.0, 300.0, 340.0]
+    speeds = [80.0, 120.0, 200.0, 300.0, 340.0, 450.0]
     queue = batch.RunQueue(2, len(speeds))
     got = {}
 
@@ -331,7 +332,7 @@ def test_a_shared_queue_on_a_track_of_other_structure():
             t.start()
         for t in threads:
             t.join()
-        alone = [simulate_many(sc, [v, v])[0].summary() for v in speeds]     # a pair: the single-run kernel
+        alone = [r.summary() for r in simulate_many(sc, speeds)]      # in pairs: the single-run kernel
     assert sorted(got) == list(range(len(speeds)))
     for k, ref in enumerate(alone):
         for key, value in got[k].items():
