@@ -88,6 +88,30 @@ def test_the_modal_inverse_equals_numpys(case):
     np.testing.assert_allclose(np.moveaxis(np.conj(ZcT), -1, 0), ref, rtol=1e-9, atol=1e-11 * np.abs(ref).max())
 
 
+def test_cells_share_the_rail_modes_only_when_their_rail_and_pad_are_the_same():
+    """The rail's modes are computed once per rail and pad (a map over the ballast shares them):
+    cells one after another in this process, each changed in one value below, above or of the
+    rail, each cell's modal inverse against numpy.linalg.inv of its own dynamic stiffness."""
+    from railviz.periodic.solve import bloch_inverse_conj
+
+    N, q = 31, np.arange(400)
+    theta, omega = -2 * np.pi * q / N, 2 * np.pi * 90.0 * q / N
+    rows, cols = np.divmod(np.arange(64), 8)
+    seen = []
+    for case in ({}, {"track.ballast_stiffness": 5e7}, {"track.pad_stiffness": 9e8}, {"track.rail_mass": 49.0},
+                 {"track.rail_second_moment": 2.5e-5}, {"track.sleeper_spacing": 0.6}):
+        sc = SC.with_overrides(case)
+        cell = bloch_cell(sc.track, sc.settings)
+        k_s = cell.support(theta, omega)[0]
+        ZcT = bloch_inverse_conj(cell, N, theta, omega, k_s, rows, cols).reshape(8, 8, q.size)
+        ref = np.linalg.inv(cell.dynamic_stiffness(theta, omega))
+        np.testing.assert_allclose(np.moveaxis(np.conj(ZcT), -1, 0), ref, rtol=1e-9, atol=1e-11 * np.abs(ref).max(),
+                                   err_msg=str(case))
+        seen.append(cell.rail_modes(N)[0])
+    assert seen[1] is seen[0]                       # the ballast changed: the same modes
+    assert all(m is not seen[0] for m in seen[2:])
+
+
 @pytest.mark.parametrize("n_e, M", [(2, 41), (4, 9), (7, 9)])
 def test_the_kernel_kept_by_mirror_symmetry_is_the_whole_kernel(n_e, M):
     """solve.track_kernel keeps the node pairs up to the bay's mirror symmetry: every entry it

@@ -23,6 +23,7 @@ Sleeper and block displacements follow from the rail's node 0 by the transfer fa
 """
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -104,17 +105,13 @@ class BlochCell:
         (lam_k - omega^2) for the support's remainder to correct (:meth:`modal_columns`).  Once per N."""
         got = self.cache.get(n_phases)
         if got is None:
-            theta = -2.0 * np.pi * np.arange(n_phases) / n_phases
-            K = self.rail_matrix(theta, np.zeros(n_phases))
-            K[:, 0, 0] += self.reference_support
-            e = np.exp(1j * theta)[:, None, None]
-            M = self.M0 + e * self.M1 + np.conj(e) * self.M1.T
-            lam = np.empty((n_phases, self.n_rail))
-            phi = np.empty((n_phases, self.n_rail, self.n_rail), complex)
-            for r in range(n_phases):
-                lam[r], phi[r] = scipy.linalg.eigh(K[r], M[r])
-            got = self.cache[n_phases] = (lam, phi)
+            got = self.cache[n_phases] = _rail_modes(self._rail_key(), n_phases)
         return got
+
+    def _rail_key(self) -> tuple:
+        """What the rail's modes depend on (hashable): its matrices and the reference spring."""
+        return (self.n_rail, self.K0.tobytes(), self.K1.tobytes(), self.M0.tobytes(), self.M1.tobytes(),
+                self.reference_support)
 
     def modal_columns(self, n_phases: int, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """P (N, 2 (n_out + n_r), n_r) real: mode k's share of the entries (rows[t], cols[t]) and
@@ -126,12 +123,7 @@ class BlochCell:
         key = ("columns", n_phases, rows.tobytes(), cols.tobytes())
         got = self.cache.get(key)
         if got is None:
-            phi = self.rail_modes(n_phases)[1]
-            i = np.concatenate([rows, np.arange(self.n_rail)])
-            j = np.concatenate([cols, np.zeros(self.n_rail, np.int64)])
-            P = phi[:, i, :] * np.conj(phi[:, j, :])              # (N, n_c, n_k)
-            got = self.cache[key] = np.ascontiguousarray(np.concatenate([P.real, P.imag], axis=1))
-            got.flags.writeable = False
+            got = self.cache[key] = _modal_columns(self._rail_key(), n_phases, key[2], key[3])
         return got
 
     def mirror_pairs(self):
@@ -172,6 +164,39 @@ class BlochCell:
         D = self.rail_matrix(theta, omega).astype(complex)
         D[:, 0, 0] += self.support(theta, omega, ground)[0]
         return D
+
+
+@functools.lru_cache(maxsize=64)
+def _rail_modes(rail: tuple, n_phases: int):
+    """:meth:`BlochCell.rail_modes` of the rail ``rail`` (:meth:`BlochCell._rail_key`), shared by
+    the cells that differ only below the pad (a map over ballast values: one set of modes per pad
+    value; read-only)."""
+    n_r, K0, K1, M0, M1, k_ref = rail
+    K0, K1, M0, M1 = (np.frombuffer(b).reshape(n_r, n_r) for b in (K0, K1, M0, M1))
+    theta = -2.0 * np.pi * np.arange(n_phases) / n_phases
+    e = np.exp(1j * theta)[:, None, None]
+    K = K0 + e * K1 + np.conj(e) * K1.T
+    K[:, 0, 0] += k_ref
+    M = M0 + e * M1 + np.conj(e) * M1.T
+    lam = np.empty((n_phases, n_r))
+    phi = np.empty((n_phases, n_r, n_r), complex)
+    for r in range(n_phases):
+        lam[r], phi[r] = scipy.linalg.eigh(K[r], M[r])
+    lam.flags.writeable = phi.flags.writeable = False
+    return lam, phi
+
+
+@functools.lru_cache(maxsize=64)
+def _modal_columns(rail: tuple, n_phases: int, rows: bytes, cols: bytes) -> np.ndarray:
+    """:meth:`BlochCell.modal_columns` of the rail ``rail`` (shared as :func:`_rail_modes`; read-only)."""
+    n_r = rail[0]
+    phi = _rail_modes(rail, n_phases)[1]
+    i = np.concatenate([np.frombuffer(rows, np.int64), np.arange(n_r)])
+    j = np.concatenate([np.frombuffer(cols, np.int64), np.zeros(n_r, np.int64)])
+    P = phi[:, i, :] * np.conj(phi[:, j, :])              # (N, n_c, n_k)
+    got = np.ascontiguousarray(np.concatenate([P.real, P.imag], axis=1))
+    got.flags.writeable = False
+    return got
 
 
 def bloch_cell(track: dict, settings: dict) -> BlochCell:
