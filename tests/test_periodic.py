@@ -88,6 +88,31 @@ def test_the_modal_inverse_equals_numpys(case):
     np.testing.assert_allclose(np.moveaxis(np.conj(ZcT), -1, 0), ref, rtol=1e-9, atol=1e-11 * np.abs(ref).max())
 
 
+@pytest.mark.parametrize("name, grid, speeds, tol, M_ref", [
+    ("aln668", {}, (96.5, 99.0), 0.004, 99), ("manchester1", {}, (105.5,), 0.004, 99),
+    ("aln668", "FAST", (136.5, 137.0), 0.01, 75)])
+def test_no_spike_where_the_lattice_edge_meets_the_pinned_pinned_mode(name, grid, speeds, tol, M_ref):
+    """Where the lattice's edge M / 2 f_0 meets the pinned-pinned mode (914 Hz at phase pi, shifted
+    up by the wheels) delta_dyn jumped at one speed (1 % for aln668 at 99 km/h, 8 % for
+    manchester1 at 105.5 km/h with 45 instants, 3 % on FAST at 136.5 km/h): now within the grid's
+    accuracy of a finer lattice (M_ref instants, its edges clear of the rail's lightly damped modes)."""
+    from railviz.periodic.solve import EDGE_CLEAR, FAST, grid_sizes
+
+    model = periodic_model(name, **(FAST if grid == "FAST" else grid))
+    at0, atpi = model.cell.edge_modes()
+    assert np.any(np.abs(atpi / 914.0 - 1) < 0.01)           # the pinned-pinned mode is among them
+    lo, hi = EDGE_CLEAR
+    for v in speeds:
+        f0 = v / 3.6 / model.cell.bay
+        assert not np.any((lo * at0 < (M_ref - 1) / 2 * f0) & ((M_ref - 1) / 2 * f0 < hi * at0))
+        assert not np.any((lo * atpi < M_ref / 2 * f0) & (M_ref / 2 * f0 < hi * atpi))
+        got = steady_state(model, v / 3.6)
+        ref = steady_state(model, v / 3.6, n_samples=M_ref)
+        assert grid_sizes(model, v / 3.6)[1] < M_ref
+        assert abs(got.delta_dyn / ref.delta_dyn - 1) <= tol, (v, got.delta_dyn, ref.delta_dyn)
+        assert abs(got.z_sl / ref.z_sl - 1) <= 0.002, (v, got.z_sl, ref.z_sl)
+
+
 def test_cells_share_the_rail_modes_only_when_their_rail_and_pad_are_the_same():
     """The rail's modes are computed once per rail and pad (a map over the ballast shares them):
     cells one after another in this process, each changed in one value below, above or of the

@@ -126,6 +126,16 @@ class BlochCell:
             got = self.cache[key] = _modal_columns(self._rail_key(), n_phases, key[2], key[3])
         return got
 
+    def edge_modes(self) -> tuple[np.ndarray, np.ndarray]:
+        """The rail's lightly damped modes at the Floquet phases theta = 0 and pi [Hz] (each a
+        sorted array): the modes of :meth:`rail_modes`' rail on its reference spring that store
+        less than :data:`EDGE_SHARE` of their strain energy in that spring (the support damps them
+        little: the pinned-pinned mode at pi, the rail's own cut-on modes at 0).  Where the
+        dispersion curves are flat (theta = 0 and pi) a moving load meets them at whole and
+        half-whole harmonics of the sleeper-passing frequency (:func:`railviz.periodic.solve.
+        grid_sizes` keeps its lattice's edge away from them)."""
+        return _edge_modes(self._rail_key())
+
     def mirror_pairs(self):
         """The kernel's entries up to the bay's mirror symmetry (x -> -x about the sleeper: node j
         -> node j' = (n_e - j) mod n_e, a rotation changes sign, nodes j' >= 1 lie one bay back).
@@ -184,6 +194,26 @@ def _rail_modes(rail: tuple, n_phases: int):
         lam[r], phi[r] = scipy.linalg.eigh(K[r], M[r])
     lam.flags.writeable = phi.flags.writeable = False
     return lam, phi
+
+
+EDGE_SHARE = 0.05     # a mode with less than this share of its strain energy in the support spring: lightly damped
+
+
+@functools.lru_cache(maxsize=64)
+def _edge_modes(rail: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`BlochCell.edge_modes` of the rail ``rail`` (:meth:`BlochCell._rail_key`)."""
+    n_r, K0, K1, M0, M1, k_ref = rail
+    K0, K1, M0, M1 = (np.frombuffer(b).reshape(n_r, n_r) for b in (K0, K1, M0, M1))
+    out = []
+    for e in (1.0, -1.0):                        # exp(i theta) at theta = 0, pi: real matrices
+        K = K0 + e * (K1 + K1.T)
+        K[0, 0] += k_ref
+        lam, phi = scipy.linalg.eigh(K, M0 + e * (M1 + M1.T))
+        share = k_ref * phi[0] ** 2 / lam
+        f = np.sqrt(lam[share < EDGE_SHARE]) / (2.0 * np.pi)
+        f.flags.writeable = False
+        out.append(np.sort(f))
+    return out[0], out[1]
 
 
 @functools.lru_cache(maxsize=64)

@@ -192,13 +192,44 @@ def periodic_model(scenario, f_max: float = F_MAX_HZ, ring_margin: float = RING_
                          vm.static_wheel_load, float(x[-1]), float(f_max), float(ring_margin), int(min_samples))
 
 
-def grid_sizes(model: PeriodicModel, speed: float) -> tuple[int, int]:
+def grid_sizes(model: PeriodicModel, speed: float, max_samples: int | None = None) -> tuple[int, int]:
     """(N bays of the ring, M instants per period), both odd: M resolves the harmonics up to
-    ``f_max``, N L exceeds the train by ``ring_margin``."""
+    ``f_max`` and keeps the lattice's edge clear of the rail's lightly damped modes
+    (:func:`clear_samples`), N L exceeds the train by ``ring_margin``."""
     f0 = speed / model.cell.bay
     M = _smooth_odd(max(model.min_samples, 2 * math.ceil(model.f_max / f0) + 1))
     N = _smooth_odd(math.ceil((model.train_length + model.ring_margin) / model.cell.bay))
-    return N, M
+    return N, clear_samples(model.cell, speed, M, max_samples)
+
+
+EDGE_CLEAR = (0.97, 1.16)    # the lattice's edge kept out of (0.97, 1.16) x each lightly damped rail mode
+
+
+def clear_samples(cell: BlochCell, speed: float, M: int, max_samples: int | None = None) -> int:
+    """The least odd M' >= M with prime factors at most 13 (up to ``max_samples``; M if there is
+    none) whose lattice edge is clear of the rail's lightly damped modes (:meth:`BlochCell.
+    edge_modes`): its highest whole harmonic (M' - 1) / 2 f_0 (Floquet phase 0) and its edge
+    M' / 2 f_0 (phase pi) each outside :data:`EDGE_CLEAR` times the modes at that phase, f_0 =
+    V / l_s.  Why: the lattice ends at M / 2 f_0; a mode the moving load meets at the edge, where
+    the rail's dispersion is flat, is on the lattice at one speed and off it at the next, and the
+    steady state jumps there (delta_dyn 1 % off at 99 km/h for aln668 and 8 % at 105.5 km/h for
+    manchester1 with 45 instants: the pinned-pinned mode, 914 Hz, shifted up by the wheels;
+    tests/test_periodic.py::test_no_spike_where_the_lattice_edge_meets_the_pinned_pinned_mode)."""
+    f0 = speed / cell.bay
+    at0, atpi = cell.edge_modes()
+    lo, hi = EDGE_CLEAR
+
+    def clear(m):
+        return not (np.any((lo * at0 < (m - 1) / 2 * f0) & ((m - 1) / 2 * f0 < hi * at0))
+                    or np.any((lo * atpi < m / 2 * f0) & (m / 2 * f0 < hi * atpi)))
+
+    top = max(M, int(max_samples)) if max_samples else 4 * M + 1
+    m = M
+    while m <= top:
+        if clear(m):
+            return m
+        m = _smooth_odd(m + 2)
+    return M
 
 
 @dataclass
@@ -443,8 +474,8 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
     """:func:`steady_state` without the BLAS thread limit."""
     if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
         raise PeriodicError(f"speed = {speed!r} m/s is not allowed: must be a number > 0")
-    N0, M0 = grid_sizes(model, speed)
     nw = model.n_wheels
+    N0, M0 = grid_sizes(model, speed, MAX_POINTS // nw)
     if n_samples is None and nw * M0 > MAX_POINTS:
         # slow: the harmonics above ~ (MAX_POINTS / n_w / 2) f_0 are quasi-static; keep the system bounded
         M0 = max(m for m in range(model.min_samples | 1, MAX_POINTS // nw + 1, 2) if _smooth_odd(m) == m)
