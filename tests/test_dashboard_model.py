@@ -262,6 +262,10 @@ def test_each_page_gets_its_own_session_and_remote_pages_a_notice(shared_recepta
 
     a, b = app.build_app(), app.build_app()
     assert isinstance(a.dashboard, app.Dashboard) and a.dashboard.model is not b.dashboard.model
+    # each cell a root of the page's own: a change of one cell's height lays out that cell's figures alone
+    # in the browser, not every figure of the page (Dashboard.roots)
+    cells = list(a.dashboard._cells.values())
+    assert len(a.main) == 1 + len(cells) and all(any(c is o for o in a.main.objects) for c in cells)
     default = b.dashboard.model.smooth
     a.dashboard.model.smooth = not default                  # one page's setting does not reach the other
     assert b.dashboard.model.smooth is default and a.dashboard.model.result is not b.dashboard.model.result
@@ -620,6 +624,50 @@ def test_a_served_page_submits_the_run_at_the_change_and_marks_the_passage_after
             assert next_tick(ticks) == 1 and not d.passage.stale          # the curve's turn
             assert next_tick(ticks) == 1 and d.passage.stale              # then the views'
             assert submitted == [d.model.inputs()], "submitted once"
+        finally:
+            curves.close(ticks, PeriodicCurve(rows))
+
+
+def test_a_served_pages_early_run_reaches_the_page_once(shared_receptances, no_ground_response, monkeypatch):
+    """The run :meth:`Dashboard._start_early` submitted at the change is delivered by its runner alone: once
+    it had started (the shared run in flight) when :meth:`Dashboard.request` came after the curve's
+    hand-over, request() also waited for that flight, and the page got the same result twice (two
+    patches of every Passage source, the second 0.07 s after the first: found in the server's timing log)."""
+    pytest.importorskip("panel")
+    from concurrent.futures import Future
+
+    from conftest import next_tick, served_document
+
+    from railviz.dashboard.app import Dashboard
+    from railviz.dashboard.periodic import PeriodicCurve
+
+    curves = _PendingCurves(monkeypatch)
+    rows = ({"speed_kmh": 40.0, "z_sl_mm": 1.0, "delta_dyn": 0.1, "contact_loss": False},)
+    with served_document() as (_doc, ticks):
+        d = Dashboard(model=SessionModel(speed_kmh=FAST, smooth=True))
+        try:
+            d._start_build()
+            first = SessionModel.compute(d.model.inputs())
+            d.model.finish(first, d.model.inputs())
+            for job in curves.jobs:
+                job.future.set_result(PeriodicCurve(rows))
+            while next_tick(ticks):
+                pass
+            submitted, shown, flight = [], [], Future()
+            monkeypatch.setattr(d._runner, "request", submitted.append)
+            monkeypatch.setattr(d, "_show_outcome", lambda inputs, outcome: shown.append(inputs))
+            d.model.pad_stiffness = 2 * d.model.pad_stiffness           # (a browser change's handler)
+            assert submitted == [d.model.inputs()]
+            monkeypatch.setattr(SessionModel, "in_flight", classmethod(lambda cls, inputs: flight))  # it started
+            curves.jobs[-1].future.set_result(PeriodicCurve(rows))
+            while next_tick(ticks):                                     # the curve's turn, then the views'
+                pass
+            assert submitted == [d.model.inputs()], "submitted once"
+            d._runner._cb(d.model.inputs(), first)                      # the runner's run is done ...
+            flight.set_result(first)                                    # ... and so is the shared flight
+            while next_tick(ticks):
+                pass
+            assert shown == [d.model.inputs()], "delivered once"
         finally:
             curves.close(ticks, PeriodicCurve(rows))
 

@@ -500,11 +500,13 @@ class Dashboard(pn.viewable.Viewer):
             timer.daemon = True
             timer.start()
             flight = SessionModel.in_flight(inputs)
-            if flight is not None:      # another session is computing it: wait for that, no thread
+            if inputs == self._early:
+                pass                    # _start_early's run (in flight by now, perhaps): its runner delivers it
+            elif flight is not None:    # another session is computing it: wait for that, no thread
                 self._runner.cancel()
                 done = on_session(self._finished)
                 flight.add_done_callback(lambda f, i=inputs: done(i, f.exception() or f.result()))
-            elif inputs != self._early:
+            else:
                 self._runner.request(inputs)
             self._early = None
         else:
@@ -625,10 +627,23 @@ class Dashboard(pn.viewable.Viewer):
                          sizing_mode="stretch_width")
 
     def cells(self):
-        return pn.Column(
-            pn.pane.Markdown(INTRO, sizing_mode="stretch_width"), self.alert,
-            pn.Row(self.long_note, self.cancel_button, sizing_mode="stretch_width"),
-            *self._cells.values(), sizing_mode="stretch_width")
+        """The notebook's cells in one column (a notebook's display)."""
+        return pn.Column(*self.roots(), sizing_mode="stretch_width")
+
+    def roots(self) -> list:
+        """The notebook's cells as the served page's separate roots (the introduction with the run's
+        alerts, then one a cell), not one column.  BokehJS watches each root's element for a change
+        of its size and answers one by laying out every figure in that root again (``compute_layout``:
+        each plot's axes, legend and toolbar measured and rendered anew).  In one column, every change
+        of any pane's height (a stale notice shown or hidden, the Passage's new numbers) re-laid out
+        all 15 figures of the page: 0.1-0.55 s of the browser's main thread each time on the loaded
+        2-core machine, two to four times a slider step, in front of the next change's live curve
+        (``benchmarks/periodic_latency.py``).  A root of its own per cell: such a change lays out that
+        cell's figures alone; the cells below it move, and moving is no resize."""
+        head = pn.Column(pn.pane.Markdown(INTRO, sizing_mode="stretch_width"), self.alert,
+                         pn.Row(self.long_note, self.cancel_button, sizing_mode="stretch_width"),
+                         sizing_mode="stretch_width")
+        return [head, *self._cells.values()]
 
     def __panel__(self):
         """Notebook display: the controls beside the cells."""
@@ -700,7 +715,7 @@ def build_app():
     # One (light) theme, whatever ?theme= says: every colour of the page and the figures is chosen for it.
     tmpl = Template(
         title="railviz · the critical speed of a train/track system", sidebar=[dash.sidebar()],
-        main=[dash.cells()], sidebar_width=340, header_background="#1b4f72", main_max_width="1150px",
+        main=dash.roots(), sidebar_width=340, header_background="#1b4f72", main_max_width="1150px",
         theme="default", raw_css=[NARROW_CSS],
         # no header busy spinner: Panel's is one process-wide flag, so every session's spinner turned
         # on for any session's work (and each event of one session updated all the others' pages);
