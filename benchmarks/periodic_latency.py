@@ -137,7 +137,7 @@ def server_stages(rows, log: str) -> None:
     request instead, later in the handler), the handler ends (``handler_s``), the curve is handed
     to the page (``shown_s``, on the event loop; then the patch goes out), the other views have
     reacted (``views_s``: servers that run them after the curve), and the curve's own computation
-    (``computed_s``)."""
+    (``computed_s``; ``job_done_s``: its job done in the server, servers that log it)."""
     def times(pattern):
         return [tuple(float(x) for x in (m if isinstance(m, tuple) else (m,))) for m in re.findall(pattern, log)]
     seen = [t for (t,) in times(r"railviz-timing periodic curve requested at=([0-9.]+)")] or \
@@ -149,6 +149,9 @@ def server_stages(rows, log: str) -> None:
     shown = [(a, c) for c, a in times(r"railviz-timing periodic curve: .* computed in ([0-9.]+) s, "
                                       r"shown at=([0-9.]+)")]
 
+    done = [t for (t,) in times(r"railviz-timing periodic curve: its job done [0-9.]+ s after the request "
+                                  r"\(at=([0-9.]+)\)")]
+
     def after(values, t):
         return next((v for v in values if t is not None and v >= t), None)
 
@@ -159,6 +162,7 @@ def server_stages(rows, log: str) -> None:
         s = after(seen, t)
         got = next(((a, c) for a, c in shown if s is not None and a >= s), None)
         r["seen_s"], r["handler_s"] = since(s, t), since(after(handlers, s), t)
+        r["job_done_s"] = since(after(done, s), t)      # (servers that log it) the job's future done
         r["shown_s"] = None if got is None else round(got[0] - t, 3)
         r["views_s"] = since(after(views, got and got[0]), t)
         r["computed_s"] = None if got is None else got[1]
@@ -166,8 +170,8 @@ def server_stages(rows, log: str) -> None:
               f"ended after {r['handler_s']} s, the curve (computed in {r['computed_s']} s) was handed to the page "
               f"after {r['shown_s']} s, the other views after {r['views_s']} s; the page's source after "
               f"{r['source_s']:.3f} s")
-    for key in ("key_s", "sent_s", "seen_s", "handler_s", "computed_s", "shown_s", "views_s", "curve_applied_s",
-                "source_s", "busy_s", "apply_before_s", "patches_before"):
+    for key in ("key_s", "sent_s", "seen_s", "handler_s", "computed_s", "job_done_s", "shown_s", "views_s",
+                "curve_applied_s", "source_s", "busy_s", "apply_before_s", "patches_before"):
         v = [r[key] for r in rows if r.get(key) is not None]
         if v:
             print(f"   {key:10s} p50 {statistics.median(v):.3f} s, p95 {percentile(v, 0.95):.3f} s")

@@ -151,6 +151,9 @@ class PeriodicView(pn.viewable.Viewer):
             show = on_session(shown, then=lambda: self._after.done(token))
 
             def computed(_f, j=job):
+                if TIMING:
+                    LOG.warning("railviz-timing periodic curve: its job done %.3f s after the request (at=%.3f)",
+                                time.perf_counter() - self._t_request, time.time())
                 end(LIVE_FIRST_S)
                 show(j)
             job.future.add_done_callback(computed)
