@@ -196,6 +196,28 @@ def test_a_heavier_jobs_run_pauses_between_chunks_while_a_live_curve_is_pending(
     assert integrate.chunk_steps(1008, 4, 1) > 1               # outside the job: the usual chunks again
 
 
+def test_a_direct_frf_in_a_heavier_job_gives_way_at_each_frequency():
+    """A receptance's or the ground view's direct FRF (railviz.analysis.frf) inside a heavier job gives way
+    before each frequency (the wait of LiveFirst: while a live curve is pending), both its banded and its
+    sparse path; its values are those computed without the job, bit for bit.  (Sampled in the server,
+    these loops of the previous change's jobs held the cores while the next change's curve was computed.)"""
+    import numpy as np
+
+    from railviz.analysis import frf
+    from railviz.config.scenario import load_scenario
+    from railviz.engine.integrate import yielding
+    from railviz.model.coupled import assemble_coupled
+
+    cm = assemble_coupled(load_scenario("aln668").with_overrides({"settings.line_length": 40.0}), "on-sleeper")
+    f = np.array([50.0, 100.0, 640.0])
+    for band in (cm.n_track, None):                       # banded (vehicle as border), then a sparse LU
+        ref = frf.direct_frf(cm.K, cm.C, cm.M, f, cm.point, cm.point, n_band=band)
+        waits = []
+        with yielding(lambda w=waits: w.append(1), 1.0):
+            got = frf.direct_frf(cm.K, cm.C, cm.M, f, cm.point, cm.point, n_band=band)
+        assert len(waits) == f.size and np.array_equal(got, ref)
+
+
 def test_a_heavier_jobs_progress_reports_wait_for_a_pending_live_curve():
     """A heavier job's progress report (a registry with live=False: sweeps, maps, the ground view's
     response curve, which reports every speed) waits while a live curve is pending; a live curve's

@@ -9,6 +9,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
+from railviz.engine.integrate import give_way
+
 MAX_BAND = 64      # half-bandwidth up to which the banded solve is used (wider: a sparse LU)
 
 
@@ -42,6 +44,7 @@ def _sparse_frf(K, C, M, freqs, b, out, nb, kl) -> np.ndarray:
     D = sp.csc_matrix((kv.astype(complex), ind, ptr), shape=K.shape)
     H = np.empty((freqs.size, out.shape[0]), complex)
     for i, f in enumerate(freqs):
+        give_way()                  # a dashboard job: it waits here while a live curve is pending
         w = 2.0 * np.pi * f
         D.data = kv - w * w * mv + 1j * w * cv
         H[i] = out @ sla.splu(D, permc_spec="NATURAL").solve(b.astype(complex))
@@ -92,6 +95,9 @@ def _bordered_frf(K, C, M, freqs, b, out, nb, kl) -> np.ndarray:
     H = np.empty((freqs.size, out.shape[0]), complex)
     x = np.empty(n, complex)
     for i, f in enumerate(freqs):
+        # a dashboard job (a receptance, the ground view) waits here while a live curve is pending: sampled
+        # in the server, these loops of the previous change's jobs took the cores from the curve's process
+        give_way()
         w = 2.0 * np.pi * f
         c = np.array([1.0, -w * w, 1j * w])
         ab.real = kb - (w * w) * mb

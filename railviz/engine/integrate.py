@@ -51,6 +51,13 @@ def check_stop(step: int, of: int) -> None:
     stop = getattr(_stop, "event", None)
     if stop is not None and stop.is_set():
         raise RunStopped(f"stopped at step {step} of {of}: the batch was interrupted")
+    give_way()
+
+
+def give_way() -> None:
+    """Inside :func:`yielding`, call its ``wait()`` (the thread gives way to other work); else
+    nothing.  Besides the runs' chunks, the steps of other long work call it: each frequency of a
+    direct FRF (:func:`railviz.analysis.frf.direct_frf`, a receptance's or the ground view's)."""
     wait = getattr(_stop, "wait", None)
     if wait is not None:
         wait()
