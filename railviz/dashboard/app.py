@@ -636,9 +636,10 @@ class Dashboard(pn.viewable.Viewer):
         of its size and answers one by laying out every figure in that root again (``compute_layout``:
         each plot's axes, legend and toolbar measured and rendered anew).  In one column, every change
         of any pane's height (a stale notice shown or hidden, the Passage's new numbers) re-laid out
-        all 15 figures of the page: 0.1-0.55 s of the browser's main thread each time on the loaded
-        2-core machine, two to four times a slider step, in front of the next change's live curve
-        (``benchmarks/periodic_latency.py``).  A root of its own per cell: such a change lays out that
+        all 15 figures of the page: 0.1-0.55 s of the browser's main thread each time at load 5-7,
+        two to four times a slider step (a pad step: 0.76-1.30 s in all, now 0.14-0.29 s), and a
+        passage run reaching the page around the next key press held that change's live curve
+        0.5-1.3 s (``benchmarks/periodic_latency.py``).  A root of its own per cell: such a change lays out that
         cell's figures alone; the cells below it move, and moving is no resize."""
         head = pn.Column(pn.pane.Markdown(INTRO, sizing_mode="stretch_width"), self.alert,
                          pn.Row(self.long_note, self.cancel_button, sizing_mode="stretch_width"),
