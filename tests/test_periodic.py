@@ -101,11 +101,10 @@ def test_no_spike_where_the_lattice_edge_meets_the_pinned_pinned_mode(name, grid
     model = periodic_model(name, **(FAST if grid == "FAST" else grid))
     at0, atpi = model.cell.edge_modes()
     assert np.any(np.abs(atpi / 914.0 - 1) < 0.01)           # the pinned-pinned mode is among them
-    lo, hi = EDGE_CLEAR
     for v in speeds:
         f0 = v / 3.6 / model.cell.bay
-        assert not np.any((lo * at0 < (M_ref - 1) / 2 * f0) & ((M_ref - 1) / 2 * f0 < hi * at0))
-        assert not np.any((lo * atpi < M_ref / 2 * f0) & (M_ref / 2 * f0 < hi * atpi))
+        for f, edge, (lo, hi) in zip((at0, atpi), ((M_ref - 1) / 2 * f0, M_ref / 2 * f0), EDGE_CLEAR):
+            assert not np.any((lo * f < edge) & (edge < hi * f))      # the reference's edges are clear
         got = steady_state(model, v / 3.6)
         ref = steady_state(model, v / 3.6, n_samples=M_ref)
         assert grid_sizes(model, v / 3.6)[1] < M_ref

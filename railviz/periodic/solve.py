@@ -202,7 +202,10 @@ def grid_sizes(model: PeriodicModel, speed: float, max_samples: int | None = Non
     return N, clear_samples(model.cell, speed, M, max_samples)
 
 
-EDGE_CLEAR = (0.97, 1.16)    # the lattice's edge kept out of (0.97, 1.16) x each lightly damped rail mode
+# the lattice's highest whole harmonic kept out of EDGE_CLEAR[0] x each lightly damped rail mode at phase 0,
+# its edge out of EDGE_CLEAR[1] x each at phase pi (the wheels shift the pinned-pinned mode up by 4-11 %,
+# the rail's cut-on modes at 0 by less than 1 %)
+EDGE_CLEAR = ((0.97, 1.04), (0.97, 1.16))
 
 
 def clear_samples(cell: BlochCell, speed: float, M: int, max_samples: int | None = None) -> int:
@@ -216,12 +219,11 @@ def clear_samples(cell: BlochCell, speed: float, M: int, max_samples: int | None
     manchester1 with 45 instants: the pinned-pinned mode, 914 Hz, shifted up by the wheels;
     tests/test_periodic.py::test_no_spike_where_the_lattice_edge_meets_the_pinned_pinned_mode)."""
     f0 = speed / cell.bay
-    at0, atpi = cell.edge_modes()
-    lo, hi = EDGE_CLEAR
+    modes = cell.edge_modes()
 
     def clear(m):
-        return not (np.any((lo * at0 < (m - 1) / 2 * f0) & ((m - 1) / 2 * f0 < hi * at0))
-                    or np.any((lo * atpi < m / 2 * f0) & (m / 2 * f0 < hi * atpi)))
+        return not any(np.any((lo * f < e) & (e < hi * f))
+                       for f, e, (lo, hi) in zip(modes, ((m - 1) / 2 * f0, m / 2 * f0), EDGE_CLEAR))
 
     top = max(M, int(max_samples)) if max_samples else 4 * M + 1
     m = M
