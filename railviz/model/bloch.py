@@ -53,7 +53,7 @@ class BlochCell:
     shear: tuple          # (k_w, c_w)
     sleeper_mass: float   # M_s [kg]
     ballast_mass: float   # M_b [kg]
-    cache: dict = field(default_factory=dict, init=False, compare=False, repr=False)  # rail_modes, mirror_pairs
+    cache: dict = field(default_factory=dict, init=False, compare=False, repr=False)  # modes, mirror, edges
 
     @property
     def n_rail(self) -> int:
@@ -134,7 +134,10 @@ class BlochCell:
         dispersion curves are flat (theta = 0 and pi) a moving load meets them at whole and
         half-whole harmonics of the sleeper-passing frequency (:func:`railviz.periodic.solve.
         grid_sizes` keeps its lattice's edge away from them)."""
-        return _edge_modes(self._rail_key())
+        got = self.cache.get("edge")
+        if got is None:
+            got = self.cache["edge"] = _edge_modes(self._rail_key())
+        return got
 
     def mirror_pairs(self):
         """The kernel's entries up to the bay's mirror symmetry (x -> -x about the sleeper: node j
