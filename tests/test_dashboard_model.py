@@ -730,6 +730,7 @@ def test_a_message_to_a_closed_page_is_one_log_line_not_a_traceback(monkeypatch,
     from railviz.dashboard import app, runtime
 
     monkeypatch.setattr(runtime, "start", lambda **kw: None)      # no pools, no warm-up: the loop's hook only
+    monkeypatch.setattr(app, "allow_long_links", lambda: None)    # no process-wide HTTPServer default left behind
     caplog.set_level(logging.INFO, logger="railviz.dashboard")
 
     async def closed_write():                                     # tornado's write_message on a closed stream

@@ -493,6 +493,7 @@ def test_a_link_longer_than_64_kB_gets_an_answer_and_its_digits_are_not_parsed_b
         finally:
             server.stop()
 
+    HTTPServer.configure(None)                      # tornado's default, whatever an earlier test of this worker set
     try:
         for allow in (False, True):
             if allow:
