@@ -179,22 +179,29 @@ class BlochCell:
         return D
 
 
+def _rail_eig(rail: tuple, theta: np.ndarray):
+    """(lam (n, n_r) [rad^2/s^2], phi (n, n_r, n_r) complex, M-normalised, mode k in column k) of
+    the rail ``rail`` (:meth:`BlochCell._rail_key`) on its reference spring at node 0, at the
+    Floquet phases ``theta`` (n,)."""
+    n_r, K0, K1, M0, M1, k_ref = rail
+    K0, K1, M0, M1 = (np.frombuffer(b).reshape(n_r, n_r) for b in (K0, K1, M0, M1))
+    e = np.exp(1j * theta)[:, None, None]
+    K = K0 + e * K1 + np.conj(e) * K1.T
+    K[:, 0, 0] += k_ref
+    M = M0 + e * M1 + np.conj(e) * M1.T
+    lam = np.empty((theta.size, n_r))
+    phi = np.empty((theta.size, n_r, n_r), complex)
+    for r in range(theta.size):
+        lam[r], phi[r] = scipy.linalg.eigh(K[r], M[r])
+    return lam, phi
+
+
 @functools.lru_cache(maxsize=64)
 def _rail_modes(rail: tuple, n_phases: int):
     """:meth:`BlochCell.rail_modes` of the rail ``rail`` (:meth:`BlochCell._rail_key`), shared by
     the cells that differ only below the pad (a map over ballast values: one set of modes per pad
     value; read-only)."""
-    n_r, K0, K1, M0, M1, k_ref = rail
-    K0, K1, M0, M1 = (np.frombuffer(b).reshape(n_r, n_r) for b in (K0, K1, M0, M1))
-    theta = -2.0 * np.pi * np.arange(n_phases) / n_phases
-    e = np.exp(1j * theta)[:, None, None]
-    K = K0 + e * K1 + np.conj(e) * K1.T
-    K[:, 0, 0] += k_ref
-    M = M0 + e * M1 + np.conj(e) * M1.T
-    lam = np.empty((n_phases, n_r))
-    phi = np.empty((n_phases, n_r, n_r), complex)
-    for r in range(n_phases):
-        lam[r], phi[r] = scipy.linalg.eigh(K[r], M[r])
+    lam, phi = _rail_eig(rail, -2.0 * np.pi * np.arange(n_phases) / n_phases)
     lam.flags.writeable = phi.flags.writeable = False
     return lam, phi
 
@@ -205,17 +212,13 @@ EDGE_SHARE = 0.05     # a mode with less than this share of its strain energy in
 @functools.lru_cache(maxsize=64)
 def _edge_modes(rail: tuple) -> tuple[np.ndarray, np.ndarray]:
     """:meth:`BlochCell.edge_modes` of the rail ``rail`` (:meth:`BlochCell._rail_key`)."""
-    n_r, K0, K1, M0, M1, k_ref = rail
-    K0, K1, M0, M1 = (np.frombuffer(b).reshape(n_r, n_r) for b in (K0, K1, M0, M1))
+    lam, phi = _rail_eig(rail, np.array([0.0, np.pi]))
+    share = rail[-1] * np.abs(phi[:, 0, :]) ** 2 / lam          # k_ref |phi_k[0]|^2 / lambda_k
     out = []
-    for e in (1.0, -1.0):                        # exp(i theta) at theta = 0, pi: real matrices
-        K = K0 + e * (K1 + K1.T)
-        K[0, 0] += k_ref
-        lam, phi = scipy.linalg.eigh(K, M0 + e * (M1 + M1.T))
-        share = k_ref * phi[0] ** 2 / lam
-        f = np.sqrt(lam[share < EDGE_SHARE]) / (2.0 * np.pi)
+    for r in range(2):
+        f = np.sort(np.sqrt(lam[r][share[r] < EDGE_SHARE]) / (2.0 * np.pi))
         f.flags.writeable = False
-        out.append(np.sort(f))
+        out.append(f)
     return out[0], out[1]
 
 
