@@ -745,12 +745,17 @@ def test_a_message_to_a_closed_page_is_one_log_line_not_a_traceback(monkeypatch,
         await asyncio.sleep(0.01)
         assert all(t.done() for t in tasks)
 
-    loop = asyncio.new_event_loop()
-    try:
-        loop.run_until_complete(page_closes())
-        gc.collect()                                              # the orphaned tasks report their exceptions
-    finally:
-        loop.close()
+    def on_own_loop():
+        loop = asyncio.new_event_loop()
+        try:
+            loop.run_until_complete(page_closes())
+            gc.collect()                                          # the orphaned tasks report their exceptions
+        finally:
+            loop.close()
+
+    # on a thread of its own: an earlier test in this worker may have left an event loop running in this thread
+    with ThreadPoolExecutor(1) as ex:
+        ex.submit(on_own_loop).result()
     records = [(r.name, r.getMessage(), r.exc_info or r.__dict__.get("exception")) for r in caplog.records]
     unretrieved = [m for name, m, _ in records if "never retrieved" in m]
     assert len(unretrieved) == 1 and "ZeroDivisionError" in str(caplog.text), caplog.text
