@@ -9,7 +9,15 @@ from railviz import load_scenario
 from railviz.model.bloch import bloch_cell
 from railviz.model.timoshenko import rail_properties
 from railviz.model.track import assemble_track
-from railviz.periodic.solve import FAST, LIVE, PeriodicError, moving_force_steady, periodic_model, steady_state
+from railviz.periodic.solve import (
+    FAST,
+    LIVE,
+    UPSAMPLE,
+    PeriodicError,
+    moving_force_steady,
+    periodic_model,
+    steady_state,
+)
 
 SC = load_scenario("aln668")
 
@@ -332,21 +340,6 @@ def test_a_train_agrees_with_its_time_domain_run(simulated):
     assert abs(s.force.mean(axis=1) / s.static_load - 1).max() < 1e-9      # the mean forces are the static loads
 
 
-def test_the_transposed_lapack_solve_equals_numpys():
-    """solve._solve (LAPACK's LU of the C-ordered matrix's Fortran view, A^T, and the transposed
-    solve) against numpy.linalg.solve on a non-symmetric matrix; a singular one raises."""
-    from railviz.periodic.solve import _solve
-
-    rng = np.random.default_rng(3)
-    A = rng.standard_normal((23, 23)) + 5 * np.eye(23)
-    A[0, 1] += 4.0                                   # clearly non-symmetric
-    b = rng.standard_normal(23)
-    ref = np.linalg.solve(A, b)
-    np.testing.assert_allclose(_solve(A.copy(), b), ref, rtol=1e-12, atol=1e-14)
-    with pytest.raises(np.linalg.LinAlgError):
-        _solve(np.zeros((3, 3)), np.ones(3))
-
-
 def test_lattice_histories_and_the_collocation_system_equal_direct_sums():
     """solve.lattice_histories (kernels lattice_source, history_spectra and the FFTs) against the
     circular convolution summed directly, and kernels.periodic.collocation_system against the
@@ -472,3 +465,6 @@ def test_steady_state_equals_the_direct_numpy_sum(case, speeds_kmh):
             np.testing.assert_allclose(got, ref, rtol=0, atol=2e-12 * np.abs(ref).max())     # seen: 3e-13
         assert abs(s.delta_dyn / (F[2].max() / model.r_static) - 1) < 0.01      # M instants vs interpolated
         assert s.z_sl == pytest.approx(sleeper.max(), rel=2e-12)
+        # the kernel's interpolation of the forces: numpy's zero-padded inverse real FFT
+        fine = np.fft.irfft(np.fft.rfft(F, axis=-1), F.shape[1] * UPSAMPLE, axis=-1) * UPSAMPLE
+        np.testing.assert_allclose(s.force_fine(), fine, rtol=0, atol=2e-12 * np.abs(fine).max())

@@ -63,10 +63,19 @@ def steady_states(model: PeriodicModel, speeds_kmh, workers: int | None = None, 
     with one_blas_thread():
         if workers == 1 or len(speeds) < 4:
             return [one(v) for v in speeds]
-        # the slowest (lowest) speeds first, so that the threads finish together
-        order = np.argsort(speeds)
+        # each thread takes the slowest (lowest) speed left, so that the threads finish together; one
+        # task a thread, not a task a speed (each steady state is one kernel call that releases the GIL,
+        # and an executor's round trip per speed would take it back as often)
+        todo = iter(np.argsort(speeds).tolist())        # shared: a list iterator's next is atomic under the GIL
+        got = {}
+
+        def drain():
+            for i in todo:
+                got[i] = one(speeds[i])
+
         with ThreadPoolExecutor(workers) as ex:
-            got = dict(zip(order, ex.map(one, [speeds[i] for i in order])))
+            for f in [ex.submit(drain) for _ in range(min(workers, len(speeds)))]:
+                f.result()
     return [got[i] for i in range(len(speeds))]
 
 

@@ -40,24 +40,24 @@ from typing import NamedTuple
 
 import ducc0.fft
 import numpy as np
-from scipy.linalg.lapack import dgetrf, dgetrs
 
 from railviz.config.scenario import Scenario, load_scenario
 from railviz.errors import UserError
 from railviz.model.bloch import BlochCell, bloch_cell
 from railviz.model.coupled import hertz_stiffness
 from railviz.model.vehicle import VehicleModel, assemble_train
-from railviz_kernels.periodic import (
-    HILL_RUN,
-    bloch_inverse,
-    collocation_system,
-    contact_samples,
-    hill_rail_matrix,
-    history_spectra,
-    lattice_source,
-    modal_gaps,
-    modal_support,
-    wheel_receptance,
+from railviz_kernels.periodic import HILL_RUN, contact_samples, hill_rail_matrix, lattice_source
+from railviz_kernels.periodic_state import (
+    CollocationPoints,
+    LatticeWork,
+    PeriodicBay,
+    SteadyWork,
+    VehicleArrays,
+    lattice_histories_kernel,
+    lattice_kernel,
+    modal_inverse,
+    steady_state_kernel,
+    vehicle_circulant_kernel,
 )
 
 F_MAX_HZ = 300.0         # harmonics of the sleeper-passing frequency up to this [Hz] ...
@@ -365,20 +365,54 @@ def track_kernel(cell: BlochCell, speed: float, N: int, M: int, ground=None, wor
     dynamic stiffness at frequency q omega_0 / N, q >= 0 (the negative ones are their conjugates:
     D(-theta, -omega) = conj D(theta, omega)); ``ground`` a soil: the block's row is the ground
     surface under it.  ``work(name, shape, dtype)`` gives the arrays (default: new ones; the
-    steady state's thread workspace reuses them, so its kernel lives until the thread's next)."""
-    n = N * M
+    steady state's thread workspace reuses them, so its kernel lives until the thread's next).
+    (:func:`railviz_kernels.periodic_state.lattice_kernel`)"""
+    bay = _bay_arrays(cell, N)
+    lw = _lattice_work(bay, N, M, work)
+    if lattice_kernel(float(speed), cell.bay, N, M, bay, _ground_values(ground, speed, cell, N, M), lw):
+        raise _singular(speed)
+    return TrackKernel(lw.GT, bay.pair, M, lw.ZcT, bay.row0, lw.t_s, lw.t_b)
+
+
+def _singular(speed: float) -> PeriodicError:
+    return PeriodicError(f"the periodic track is singular at {speed * 3.6:g} km/h (a resonance without damping)")
+
+
+def _bay_arrays(cell: BlochCell, N: int) -> PeriodicBay:
+    """The bay as the kernels read it at N Floquet phases (once per cell and N)."""
+    key = ("bay", N)
+    got = cell.cache.get(key)
+    if got is None:
+        pair, rows, cols, row0 = cell.mirror_pairs()
+        got = cell.cache[key] = PeriodicBay(
+            cell.K0, cell.K1, cell.M0, cell.M1, *(np.asarray(v, float) for v in (cell.pad, cell.ballast,
+                                                                                  cell.subgrade, cell.shear)),
+            float(cell.sleeper_mass), float(cell.ballast_mass), cell.reference_support, cell.rail_modes(N)[0],
+            cell.modal_columns(N, rows, cols), pair, rows, cols, row0)
+    return got
+
+
+def _lattice_work(bay: PeriodicBay, N: int, M: int, work) -> LatticeWork:
+    """The arrays of :func:`railviz_kernels.periodic_state.lattice_kernel` from ``work``."""
+    nh = N * M // 2 + 1
+    n_out, n_k = bay.rows.size, bay.lam.shape[1]
+    n_p = -(-nh // N)
+    return LatticeWork(work("theta", (nh,)), work("omega", (nh,)), work("k_s", (nh,), complex),
+                       work("t_s", (nh,), complex), work("t_b", (nh,), complex), work("gaps", (N, n_k, n_p)),
+                       work("near", (nh,), bool), work("X", (N, bay.P.shape[1], n_p)),
+                       work("ZcT", (n_out, nh), complex), work("GT", (n_out, N * M + HILL_RUN)))
+
+
+_NO_GROUND = np.zeros(0, complex)
+
+
+def _ground_values(ground, speed: float, cell: BlochCell, N: int, M: int) -> np.ndarray:
+    """``ground(theta, omega)`` at the half lattice [N/m] ((0,) without a ground: the subgrade)."""
+    if ground is None:
+        return _NO_GROUND
     q, theta = _lattice(N, M)
     omega = (2.0 * np.pi * speed / (cell.bay * N)) * q
-    k_s, t_s, t_b = cell.support(theta, omega, ground)
-    pair, rows, cols, row0 = cell.mirror_pairs()
-    ZcT = bloch_inverse_conj(cell, N, theta, omega, k_s, rows, cols, work)
-    if not np.all(np.isfinite(ZcT[0])):
-        raise PeriodicError(f"the periodic track is singular at {speed * 3.6:g} km/h (a resonance without damping)")
-    # g[eta] = (1/n) sum_q Z_q exp(-2 pi i q eta / n) over all q: the inverse real FFT of conj(Z)
-    GT = work("GT", (rows.size, n + HILL_RUN))
-    ducc0.fft.c2r(ZcT, axes=(1,), lastsize=n, forward=False, inorm=2, out=GT[:, :n])
-    GT[:, n:] = GT[:, :HILL_RUN]
-    return TrackKernel(GT, pair, M, ZcT, row0, t_s, t_b)
+    return np.ascontiguousarray(ground(theta, omega), complex).ravel()
 
 
 @functools.lru_cache(maxsize=64)
@@ -399,17 +433,12 @@ def bloch_inverse_conj(cell: BlochCell, N: int, theta: np.ndarray, omega: np.nda
     it) by direct inversion; ``work`` as for :func:`track_kernel`."""
     lam = cell.rail_modes(N)[0]
     P = cell.modal_columns(N, rows, cols)
-    gaps = work("gaps", (N, lam.shape[1], -(-omega.size // N)))
-    near = work("near", (omega.size,), bool)
-    modal_gaps(lam, omega, N, gaps, near)
-    X = np.matmul(P, gaps, out=work("X", (N, P.shape[1], gaps.shape[2])))
+    n_p = -(-omega.size // N)
     ZcT = work("ZcT", (rows.size, omega.size), complex)
-    modal_support(X, N, k_s, cell.reference_support, rows, cols, ZcT)
-    if near.any():
-        idx = np.flatnonzero(near)
-        Z = np.empty((cell.n_rail, cell.n_rail, idx.size), complex)
-        bloch_inverse(cell.K0, cell.K1, cell.M0, cell.M1, theta[idx], omega[idx], k_s[idx], Z)
-        ZcT[:, idx] = np.conj(Z[rows, cols])
+    modal_inverse(cell.K0, cell.K1, cell.M0, cell.M1, cell.reference_support, lam, P, rows, cols, N,
+                  np.ascontiguousarray(theta, float), np.ascontiguousarray(omega, float),
+                  np.ascontiguousarray(k_s, complex), work("gaps", (N, lam.shape[1], n_p)),
+                  work("near", (omega.size,), bool), work("X", (N, P.shape[1], n_p)), ZcT)
     return ZcT
 
 
@@ -420,13 +449,13 @@ def lattice_histories(source: np.ndarray, YcT: np.ndarray, rows: np.ndarray, *fa
     conj(Y_rq) = YcT[rows[r], q] (TrackKernel.ZcT and .row0 for the rail's row 0); ``work`` as for
     :func:`track_kernel`.  Returns [(n,) real] in the order of ``factors``."""
     n = source.shape[-1]
-    S = ducc0.fft.r2c(source, axes=(1,))                 # conj: sum_eta' source exp(+2 pi i q eta' / n)
-    f = np.empty((len(factors), S.shape[1]), complex)
+    f = np.empty((len(factors), n // 2 + 1), complex)
     for k, x in enumerate(factors):
         f[k] = x
-    H = work("H", f.shape, complex)
-    history_spectra(S, YcT, rows, f, H)
-    return list(ducc0.fft.c2r(H, axes=(1,), lastsize=n, forward=False, inorm=2))
+    out = np.empty((len(factors), n))
+    lattice_histories_kernel(np.ascontiguousarray(source, float), YcT, np.asarray(rows, np.int64), f,
+                             work("S", (source.shape[0], n // 2 + 1), complex), work("H", f.shape, complex), out)
+    return list(out)
 
 
 def _lattice_source(pos, dof, wgt, F, n_rail: int, n: int, work=_fresh) -> np.ndarray:
@@ -452,13 +481,11 @@ def _smooth_odd(n: int) -> int:
 def vehicle_circulant(vm: VehicleModel, omega0: float, M: int) -> np.ndarray:
     """(M, n_w, n_w) [m/N]: the wheels' displacement at lag m T / M per unit force series of the
     period, without the mean (p = 0: the wheels' mean forces are fixed by statics instead)."""
-    P = (M - 1) // 2
-    w = omega0 * np.arange(1, P + 1)
-    h = np.empty((P + 1, vm.wheel_dof.size, vm.wheel_dof.size), complex)
-    h[0] = 0.0
-    wheel_receptance(vm.K, vm.M, vm.C, np.asarray(vm.wheel_dof, np.int64), w, h[1:])
-    # the real series of the harmonics p = 1 .. P and their conjugates at -p (M odd: no Nyquist term)
-    return ducc0.fft.c2r(h, axes=(0,), lastsize=M, forward=False, inorm=2)
+    nw = vm.wheel_dof.size
+    Hc = np.empty((M, nw, nw))
+    vehicle_circulant_kernel(vm.K, vm.M, vm.C, np.asarray(vm.wheel_dof, np.int64), float(omega0),
+                             np.empty(((M - 1) // 2 + 1, nw, nw), complex), Hc)
+    return Hc
 
 
 def steady_state(model: PeriodicModel, speed: float, n_bays: int | None = None, n_samples: int | None = None,
@@ -493,39 +520,43 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
         raise PeriodicError(f"n_bays = {N} is not allowed: the ring ({N * cell.bay:g} m) must be longer than the "
                             f"train ({model.train_length:g} m)")
     work = _WORK.get
-    tk = track_kernel(cell, speed, N, M, ground, work)
+    bay = _bay_arrays(cell, N)
     co = _collocation(model, N, M)
-    n_pts = nw * M
-    A = work("A", (n_pts + nw, n_pts + nw))
-    hill_rail_matrix(tk.GT, N * M, M, tk.pair, co.pos, co.dof, co.wgt, A[:n_pts, :n_pts])
-    R_rail = work("R_rail", (n_pts, n_pts))
-    omega0 = 2.0 * np.pi * speed / cell.bay
-    Hc = vehicle_circulant(model.vehicle, omega0, M)          # (M, nw, nw)
-    # + Hc[k - l, a, b] at [(a, k), (b, l)], the diagonal; the wheels' mean heights (free) and
-    # mean forces (= the static loads) in the last columns and rows
-    collocation_system(A, R_rail, Hc, co.diagonal, M)
-    rhs = np.zeros(n_pts + nw)
-    rhs[n_pts:] = model.static_load
-    x = _solve(A, rhs)
-    F = x[:n_pts].reshape(nw, M)
-    rail = (R_rail @ x[:n_pts] + co.cloc * x[:n_pts]).reshape(nw, M)
-    # the sleeper of bay 0 over one ring period: a circular convolution of the wheels' loads on the
-    # lattice with the sleeper's kernel, done in the frequency domain
-    source = _lattice_source(co.pos, co.dof, co.wgt, F.reshape(-1), cell.n_rail, N * M, work)
-    h, hb = lattice_histories(source, tk.ZcT, tk.row0, tk.t_s, tk.t_b * tk.t_s, work=work)
-    return SteadyState(float(speed), cell.bay / speed, F, model.static_load, model.r_static, co.tau / speed,
-                       h[co.order], N, M, rail, {"f_max_hz": model.f_max, "ring_m": N * cell.bay}, hb[co.order])
+    lw = _lattice_work(bay, N, M, work)
+    sw = _steady_work(cell.n_rail, nw, N, M, work)
+    F, rail = np.empty((nw, M)), np.empty((nw, M))
+    fine = np.empty((nw, M * UPSAMPLE))
+    h, hb = np.empty(N * M), np.empty(N * M)
+    if steady_state_kernel(float(speed), cell.bay, N, M, bay, _ground_values(ground, speed, cell, N, M), co.points,
+                           _vehicle_arrays(model), lw, sw, F, rail, fine, h, hb):
+        raise _singular(speed)
+    state = SteadyState(float(speed), cell.bay / speed, F, model.static_load, model.r_static, co.tau / speed, h, N,
+                        M, rail, {"f_max_hz": model.f_max, "ring_m": N * cell.bay}, hb)
+    fine.flags.writeable = False
+    state._fine[UPSAMPLE] = fine
+    return state
 
 
-def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """x with A x = b, A (n, n) C-ordered (overwritten: LAPACK factorises A^T, its Fortran view,
-    and solves the transposed system), b (n,); numpy's LinAlgError if A is singular."""
-    lu, piv, info = dgetrf(A.T, overwrite_a=1)
-    if info == 0:
-        x, info = dgetrs(lu, piv, b, trans=1)
-    if info != 0:
-        raise np.linalg.LinAlgError("Singular matrix")
-    return x
+def _steady_work(n_rail: int, nw: int, N: int, M: int, work) -> SteadyWork:
+    """The arrays of :func:`railviz_kernels.periodic_state.steady_state_kernel` besides the lattice's."""
+    n, n_pts = N * M, nw * M
+    nh = n // 2 + 1
+    return SteadyWork(work("A", (n_pts + nw, n_pts + nw)), work("R_rail", (n_pts, n_pts)),
+                      work("Hh", ((M - 1) // 2 + 1, nw, nw), complex), work("Hc", (M, nw, nw)),
+                      work("rhs", (n_pts + nw,)), work("source", (n_rail, n)), work("S", (n_rail, nh), complex),
+                      work("factors", (2, nh), complex), work("H", (2, nh), complex), work("hist", (2, n)),
+                      work("Fk", (nw, M // 2 + 1), complex), work("Y", (nw, M * UPSAMPLE // 2 + 1), complex))
+
+
+def _vehicle_arrays(model: PeriodicModel) -> VehicleArrays:
+    """The vehicle as :func:`railviz_kernels.periodic_state.steady_state_kernel` reads it (once per model)."""
+    got = model.grids.get("vehicle")
+    if got is None:
+        vm = model.vehicle
+        got = model.grids["vehicle"] = VehicleArrays(
+            np.ascontiguousarray(vm.K, float), np.ascontiguousarray(vm.M, float), np.ascontiguousarray(vm.C, float),
+            np.asarray(vm.wheel_dof, np.int64), np.ascontiguousarray(model.static_load, float))
+    return got
 
 
 class _Collocation(NamedTuple):
@@ -538,6 +569,7 @@ class _Collocation(NamedTuple):
     diagonal: np.ndarray      # (n_pts,) cloc + 1 / k_H [m/N]
     tau: np.ndarray           # (N M,) V t [m] of the sleeper's history, sorted
     order: np.ndarray         # (N M,) the lattice offsets eta in that order
+    points: CollocationPoints  # the same as the steady state's kernel reads them
 
 
 def _collocation(model: PeriodicModel, N: int, M: int) -> _Collocation:
@@ -562,8 +594,9 @@ def _collocation(model: PeriodicModel, N: int, M: int) -> _Collocation:
     tau = (tau - centre + 0.5 * ring) % ring - 0.5 * ring + centre
     order = np.roll(np.arange(n), -int(np.argmin(tau)))      # tau wraps once: a rotation sorts it
     back = (-np.arange(n)) % n
-    got = _Collocation(pos, dof, wgt, cloc, cloc + np.repeat(1.0 / model.hertz, M), tau[order],
-                       back[order])
+    diagonal = cloc + np.repeat(1.0 / model.hertz, M)
+    got = _Collocation(pos, dof, wgt, cloc, diagonal, tau[order], back[order],
+                       CollocationPoints(pos, dof, wgt, cloc, diagonal, np.ascontiguousarray(back[order], np.int64)))
     model.grids[(N, M)] = got
     return got
 
