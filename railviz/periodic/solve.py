@@ -105,9 +105,18 @@ class _Workspace(threading.local):
         key = (name, shape, np.dtype(dtype).char)
         got = self.arrays.get(key)
         if got is None:
-            if len(self.arrays) > 64:
+            if len(self.arrays) > 160:        # about 22 a grid (N, M): a curve has 3-4 grids
                 self.arrays.clear()
             got = self.arrays[key] = np.empty(shape, dtype)
+        return got
+
+    def kernel_arrays(self, bay: PeriodicBay, n_rail: int, nw: int, N: int, M: int):
+        """(:class:`LatticeWork`, :class:`SteadyWork`) of this thread for the grid (N, M), made once."""
+        key = ("kernel arrays", N, M, nw, bay.rows.size, n_rail)
+        got = self.arrays.get(key)
+        if got is None:
+            got = (_lattice_work(bay, N, M, self.get), _steady_work(n_rail, nw, N, M, self.get))
+            self.arrays[key] = got
         return got
 
 
@@ -519,11 +528,9 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
     if N * cell.bay < model.train_length + cell.bay:
         raise PeriodicError(f"n_bays = {N} is not allowed: the ring ({N * cell.bay:g} m) must be longer than the "
                             f"train ({model.train_length:g} m)")
-    work = _WORK.get
     bay = _bay_arrays(cell, N)
     co = _collocation(model, N, M)
-    lw = _lattice_work(bay, N, M, work)
-    sw = _steady_work(cell.n_rail, nw, N, M, work)
+    lw, sw = _WORK.kernel_arrays(bay, cell.n_rail, nw, N, M)
     F, rail = np.empty((nw, M)), np.empty((nw, M))
     fine = np.empty((nw, M * UPSAMPLE))
     h, hb = np.empty(N * M), np.empty(N * M)
