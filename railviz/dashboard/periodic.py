@@ -115,12 +115,13 @@ _PROCESS_LOCK = threading.Lock()
 
 def compute_in_process(inputs: dict) -> PeriodicCurve:
     """:func:`compute_curve` in the served dashboard's live-curve process (started on first use; a
-    new one if it died).  Why a process: the curve's steady states release the GIL in each kernel,
-    FFT and LAPACK call, a dozen times a speed, and take it back after each; beside a thread running
-    Python (the event loop handling a slider change, building a page or serialising an update) each
-    taking back waited for the switch interval (5 ms): measured in one process, 0.056 s alone and
-    2.0-2.9 s beside one Python thread (0.24-0.34 s with a 0.2 ms switch interval).  In a process of
-    its own the curve shares the cores, not the GIL.  The process ignores Ctrl-C (the server's) and
+    new one if it died).  Why a process: each steady state releases the GIL for its kernel call
+    (:mod:`railviz_kernels.periodic_state`; a dozen calls a speed before 2026-12-21) and takes it
+    back after it; beside a thread running Python (the event loop handling a slider change, building
+    a page or serialising an update) each taking back can wait for the switch interval (5 ms):
+    measured in one process with the dozen calls, 0.056 s alone and 2.0-2.9 s beside one Python
+    thread (0.24-0.34 s with a 0.2 ms switch interval).  In a process of its own the curve shares the
+    cores, not the GIL.  The process ignores Ctrl-C (the server's) and
     dies with the server (:func:`railviz.analysis.runner._worker_init`)."""
     from concurrent.futures import TimeoutError as FutureTimeout
     from concurrent.futures.process import BrokenProcessPool

@@ -23,6 +23,13 @@ wheels' mean forces fixed by the vehicle's statics.  No time stepping, no start 
 line ends.  The grid sizes are chosen from two physical lengths (:func:`grid_sizes`): the
 harmonics up to ``f_max`` [Hz] and a ring ``ring_margin`` [m] longer than the train.
 
+**One kernel call a speed** (:func:`railviz_kernels.periodic_state.steady_state_kernel`): the
+lattice's kernel, the Hill matrix, the vehicle's circulant, the dense solve, the sleeper's history and
+the forces' interpolation run in one Numba call that releases the GIL (FFTs through rocket-fft, the
+solve through LAPACK), so the curve's threads run side by side; the functions below that compute one
+part (:func:`track_kernel`, :func:`bloch_inverse_conj`, :func:`lattice_histories`,
+:func:`vehicle_circulant`) call the same kernels.
+
 Outputs: each wheel's periodic contact force; delta_dyn = max R_w/r,3 / R_static (Annex A: every
 window of tau = 2.3 m / V holds the periodic maximum); the sleeper's deflection as the whole
 train passes it (every sleeper has the same history in steady state), z_sl its largest value; the
