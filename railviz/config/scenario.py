@@ -13,6 +13,7 @@ value and what is allowed.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -120,14 +121,21 @@ def check_value(section: str, key: str, value, where: str = ""):
                 raise ScenarioError(f"{prefix}{section}.{key} = {shown(value)} is not allowed: {exc}") from None
         return value
     converted = _coerce(p, value)
-    try:
-        if converted is None:
-            raise ValueError("not a number")
-        cls(**{key: converted})          # param checks type and bounds (NaN and inf fail them)
-    except ValueError:
+    if converted is None or not _param_accepts(section, key, converted):
         text = number_text(converted, p.bounds) if isinstance(converted, (int, float)) else shown(value)
-        raise ScenarioError(f"{prefix}{section}.{key} = {text} is not allowed: must be {allowed(p)}") from None
+        raise ScenarioError(f"{prefix}{section}.{key} = {text} is not allowed: must be {allowed(p)}")
     return converted
+
+
+@functools.lru_cache(maxsize=4096, typed=True)
+def _param_accepts(section: str, key: str, value) -> bool:
+    """Whether param's own checks (type and bounds; NaN and inf fail them) accept ``value`` for
+    ``section.key``: a Parameterized made with it (about 60 us, so each value is checked once)."""
+    try:
+        SECTIONS[section](**{key: value})
+    except ValueError:
+        return False
+    return True
 
 
 def parse_points(text: str) -> list[tuple[float, float]]:

@@ -235,11 +235,11 @@ def clear_samples(cell: BlochCell, speed: float, M: int, max_samples: int | None
     manchester1 with 45 instants: the pinned-pinned mode, 914 Hz, shifted up by the wheels;
     tests/test_periodic.py::test_no_spike_where_the_lattice_edge_meets_the_pinned_pinned_mode)."""
     f0 = speed / cell.bay
-    modes = cell.edge_modes()
+    modes = [m.tolist() for m in cell.edge_modes()]      # a few floats: plain Python is quicker here
 
     def clear(m):
-        return not any(np.any((lo * f < e) & (e < hi * f))
-                       for f, e, (lo, hi) in zip(modes, ((m - 1) / 2 * f0, m / 2 * f0), EDGE_CLEAR))
+        return not any(lo * f < e < hi * f
+                       for fs, e, (lo, hi) in zip(modes, ((m - 1) / 2 * f0, m / 2 * f0), EDGE_CLEAR) for f in fs)
 
     top = max(M, int(max_samples)) if max_samples else 4 * M + 1
     m = M
