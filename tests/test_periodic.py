@@ -468,3 +468,23 @@ def test_steady_state_equals_the_direct_numpy_sum(case, speeds_kmh):
         # the kernel's interpolation of the forces: numpy's zero-padded inverse real FFT
         fine = np.fft.irfft(np.fft.rfft(F, axis=-1), F.shape[1] * UPSAMPLE, axis=-1) * UPSAMPLE
         np.testing.assert_allclose(s.force_fine(), fine, rtol=0, atol=2e-12 * np.abs(fine).max())
+
+
+def test_a_curve_on_threads_is_the_curve_on_one_thread_in_the_order_asked():
+    """periodic.curve.steady_states: the threads drain one queue of speeds (slowest first); each
+    speed's state is the one computed alone, bit for bit, in the order the speeds were given
+    (unsorted, a repeat, speeds whose grids differ: 99 km/h takes more instants), and the
+    progress reaches the total once."""
+    from railviz.periodic.curve import steady_states
+
+    model = periodic_model(SC, **LIVE)
+    speeds = [300.0, 99.0, 40.0, 300.0, 180.5, 450.0, 61.0]
+    seen = []
+    got = steady_states(model, speeds, workers=3, progress=lambda d, t: seen.append((d, t)))
+    assert len({s.n_samples for s, _ in got}) > 1                       # more than one grid
+    for v, (s, wall) in zip(speeds, got):
+        alone = steady_state(model, v / 3.6)
+        assert s.speed == pytest.approx(v / 3.6, rel=1e-15) and wall > 0
+        np.testing.assert_array_equal(s.force, alone.force)
+        np.testing.assert_array_equal(s.sleeper_deflection, alone.sleeper_deflection)
+    assert sorted(d for d, _ in seen) == list(range(1, len(speeds) + 1)) and {t for _, t in seen} == {len(speeds)}
