@@ -165,7 +165,7 @@ def test_the_ground_verdict_comes_from_the_amplitudes_not_from_which_speed_comes
 def test_the_ground_view_draws_the_response_curve_for_the_current_track(monkeypatch):
     from railviz.dashboard.ground import GroundView
 
-    g = GroundView(model=SessionModel(), soil="soft-clay")
+    g = GroundView(model=SessionModel(), soil="mezher2016")   # a crossing in range; a cheaper table than soft-clay's
     res = g.result
     assert res.response is not None and res.sleeper_passing_range_kmh is not None
     d = g.response_figure.source.data

@@ -265,7 +265,8 @@ def test_a_ground_wave_that_is_not_there_is_none_as_in_the_json():
 # -- 8. messages ------------------------------------------------------------------------------------
 def test_a_long_value_is_cut_in_its_message(tmp_path):
     text = (SCENARIO_DIR / "aln668.toml").read_text()
-    big = "[" + ",".join("1.0" for _ in range(10**6)) + "]"
+    big = "[" + ",".join("1.0" for _ in range(10**4)) + "]"    # 50 kB as a list: far over the cut (parsing
+    # 10**6 elements took tomllib 2.6 s for the same check)
     (tmp_path / "big.toml").write_text(text.replace("[compose]", f"[settings]\ndt = {big}\n\n[compose]", 1))
     with pytest.raises(ScenarioError) as exc:
         railviz.load_scenario(tmp_path / "big.toml")
