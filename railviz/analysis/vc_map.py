@@ -392,7 +392,7 @@ def run_map(plan: MapPlan, *, workers=None, progress=None, cache=True, cache_dir
 
 def _run_periodic(plan: MapPlan, workers, progress, grid=None):
     from railviz.periodic.curve import default_workers
-    from railviz.periodic.solve import FAST, one_blas_thread, periodic_model
+    from railviz.periodic.solve import FAST, lent_workspace, one_blas_thread, periodic_model
 
     if workers is not None and not (isinstance(workers, int) and not isinstance(workers, bool) and workers >= 1):
         raise UserError(f"workers = {workers!r} is not allowed: must be a whole number >= 1")
@@ -403,7 +403,8 @@ def _run_periodic(plan: MapPlan, workers, progress, grid=None):
     def one(sc):
         if progress is not None:              # before the point too: a progress that raises (the dashboard's
             progress(done[0], plan.n_points)  # server stopping) ends the map's queued points at once
-        out = periodic_point(periodic_model(sc, **(FAST if grid is None else grid)), plan.speeds, step)
+        with lent_workspace():                # kept between maps (a map's pool threads are new)
+            out = periodic_point(periodic_model(sc, **(FAST if grid is None else grid)), plan.speeds, step)
         done[0] += 1
         if progress is not None:
             progress(done[0], plan.n_points)

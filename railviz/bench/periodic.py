@@ -1,6 +1,7 @@
 """Periodic steady state against the time-domain runs (issue 21): scenario 1's critical-speed curve
 by ``railviz.sweep(..., method="periodic", refine=False)`` on the paper's 83 speeds (40..450 km/h
-step 5) and on 411 speeds (step 1), after compile; the time-domain sweep of the same 83 speeds in
+step 5) and on 411 speeds (step 1), after compile and after a first 83-speed curve (timed on its
+own: ``curve_83_first``); the time-domain sweep of the same 83 speeds in
 the same run (no cache, no refinement); and a 20 x 20 V_c map (:func:`railviz.vc_map`,
 pad x ballast stiffness, periodic, FAST grid).
 
@@ -34,6 +35,10 @@ def _timed(fn):
 def run(quick: bool = False) -> dict:
     out = {"scenario": SCENARIO, "targets": TARGETS}
     sweep(SCENARIO, [240.0, 250.0, 260.0], method="periodic", refine=False)          # compile / cache load
+    # the first 83-speed curve of the process: its grids' collocation points and the threads' workspaces
+    # are made then (kept for later curves); timed on its own, the curves below are the ones after it
+    _, wall, cpu, load = _timed(lambda: sweep(SCENARIO, paper_speeds(), method="periodic", refine=False))
+    out["curve_83_first"] = {"wall_s": round(wall, 3), "cpu_s": round(cpu, 3), "load_before": load}
     walls = {}
     for name, step in (("curve_83", 5.0), ("curve_411", 1.0)):
         speeds = paper_speeds(step=step)

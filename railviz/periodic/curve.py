@@ -19,6 +19,7 @@ from railviz.periodic.solve import (
     PeriodicError,
     PeriodicModel,
     SteadyState,
+    lent_workspace,
     one_blas_thread,
     periodic_model,
     steady_state_unlimited,
@@ -70,8 +71,9 @@ def steady_states(model: PeriodicModel, speeds_kmh, workers: int | None = None, 
         got = {}
 
         def drain():
-            for i in todo:
-                got[i] = one(speeds[i])
+            with lent_workspace():
+                for i in todo:
+                    got[i] = one(speeds[i])
 
         with ThreadPoolExecutor(workers) as ex:
             for f in [ex.submit(drain) for _ in range(min(workers, len(speeds)))]:

@@ -39,6 +39,7 @@ Units: SI (N, m, s); displacements positive downward.
 """
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import threading
@@ -97,11 +98,11 @@ def one_blas_thread():
     return _blas().limit(limits=1, user_api="blas")
 
 
-class _Workspace(threading.local):
-    """Each thread's arrays for the per-speed work of :func:`steady_state_unlimited`, kept from one
-    speed to the next: a steady state's few megabytes allocated afresh each time would be handed
-    back to the system and faulted in again at every speed (~800 page faults, about as long as
-    the work)."""
+class Workspace:
+    """Arrays for the per-speed work of :func:`steady_state_unlimited`, kept from one speed to the
+    next: a steady state's few megabytes allocated afresh each time would be handed back to the
+    system and faulted in again at every speed (~800 page faults, about as long as the work).  A
+    thread uses its own (:func:`_workspace`) or one lent to it (:func:`lent_workspace`)."""
 
     def __init__(self):
         self.arrays = {}
@@ -118,7 +119,7 @@ class _Workspace(threading.local):
         return got
 
     def kernel_arrays(self, bay: PeriodicBay, n_rail: int, nw: int, N: int, M: int):
-        """(:class:`LatticeWork`, :class:`SteadyWork`) of this thread for the grid (N, M), made once."""
+        """(:class:`LatticeWork`, :class:`SteadyWork`) for the grid (N, M), made once."""
         key = ("kernel arrays", N, M, nw, bay.rows.size, n_rail)
         got = self.arrays.get(key)
         if got is None:
@@ -127,12 +128,46 @@ class _Workspace(threading.local):
         return got
 
 
+class _Current(threading.local):
+    workspace = None           # the Workspace this thread's steady states use
+
+
+_CURRENT = _Current()
+_SPARE: list = []              # workspaces lent to threads and given back (at most MAX_SPARE kept)
+_SPARE_LOCK = threading.Lock()
+MAX_SPARE = 4
+
+
+def _workspace() -> Workspace:
+    """The workspace of this thread's steady states."""
+    ws = _CURRENT.workspace
+    if ws is None:
+        ws = _CURRENT.workspace = Workspace()
+    return ws
+
+
+@contextlib.contextmanager
+def lent_workspace():
+    """Within the block this thread's steady states use a workspace kept from earlier blocks: a
+    curve's threads are new at every curve (:func:`railviz.periodic.curve.steady_states`), and
+    their own workspaces, some 12 MB each, were allocated and faulted in afresh every time."""
+    with _SPARE_LOCK:
+        ws = _SPARE.pop() if _SPARE else Workspace()
+    before, _CURRENT.workspace = _CURRENT.workspace, ws
+    try:
+        yield ws
+    finally:
+        _CURRENT.workspace = before
+        with _SPARE_LOCK:
+            if len(_SPARE) < MAX_SPARE:
+                _SPARE.append(ws)
+
+
 def _fresh(name: str, shape: tuple, dtype=float) -> np.ndarray:
     """A new uninitialised array (the ``work`` of callers outside :func:`steady_state_unlimited`)."""
     return np.empty(shape, dtype)
 
 
-_WORK = _Workspace()
 
 
 class PeriodicError(UserError):
@@ -537,7 +572,7 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
                             f"train ({model.train_length:g} m)")
     bay = _bay_arrays(cell, N)
     co = _collocation(model, N, M)
-    lw, sw = _WORK.kernel_arrays(bay, cell.n_rail, nw, N, M)
+    lw, sw = _workspace().kernel_arrays(bay, cell.n_rail, nw, N, M)
     F, rail = np.empty((nw, M)), np.empty((nw, M))
     fine = np.empty((nw, M * UPSAMPLE))
     h, hb = np.empty(N * M), np.empty(N * M)
