@@ -120,3 +120,23 @@ def test_a_server_can_leave_the_response_curve_out_for_other_vehicles(monkeypatc
         assert len(calls) == 1 and g.response_note.object != esc(ground.LEFT_OUT)
     finally:
         ground.GROUNDS.clear()
+
+
+@pytest.mark.parametrize("name, damped", [("soft-clay", True), ("stiff", True), ("mezher2016", False)])
+def test_the_layer_table_is_the_soils_file_damping_included_and_its_table_is_shared(view, name, damped):
+    """The soil the view computes with, read back from its layer table, is the file's soil in every
+    value (the hysteretic damping ratios too: the table had no column for them and the dashboard
+    computed every soil undamped), and its ground table's cache key is the API's for that file
+    (E from vs differs from the file's E in the last digit: the dashboard rebuilt tables the API had)."""
+    from railviz.config.ground import load_soil
+    from railviz.periodic.ground import soil_key
+
+    view.soil = name
+    got, problems = view._soil()
+    ref = load_soil(name)
+    assert problems == [] and len(got.layers) == len(ref.layers)
+    assert any(lay["damping_ratio"] > 0 for lay in ref.layers) == damped   # where the check can see a lost damping
+    for a, b in zip(got.layers, ref.layers):
+        for k in ("density", "shear_wave_speed", "poisson_ratio", "damping_ratio", "thickness", "youngs_modulus"):
+            assert a[k] == pytest.approx(b[k], rel=1e-12), (k, a[k], b[k])
+    assert soil_key(got) == soil_key(ref)

@@ -83,8 +83,11 @@ def footprint_of(track: dict) -> Footprint:
 
 
 def soil_key(soil: Soil) -> str:
-    """The soil's layers as text (the tables' cache key)."""
-    return json.dumps([{k: v for k, v in lay.items() if k != "name"} for lay in soil.layers], sort_keys=True)
+    """The soil's layers as text (the tables' cache key), each value to 12 significant digits: the
+    same soil read from its file (E given) and from the dashboard's table (vs given, E = 2 (1 + nu)
+    rho vs^2 again) differ in the last digit, and a table is several seconds."""
+    return json.dumps([{k: (float(f"{v:.12g}") if isinstance(v, float) else v) for k, v in lay.items() if k != "name"}
+                       for lay in soil.layers], sort_keys=True)
 
 
 def _mean_flexibility(soil, bay, fp: Footprint, theta_max: float, omega: float = 0.0,
