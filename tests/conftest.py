@@ -329,7 +329,10 @@ def _background(request, tmp_path_factory):
                                      # the ground view's response curve on the default page's vehicle
                                      # alone (the other pages' cost 18 CPU-s; it is checked in process,
                                      # tests/test_dashboard_periodic.py)
-                                     "RAILVIZ_GROUND_RESPONSE": "aln668"})
+                                     "RAILVIZ_GROUND_RESPONSE": "aln668",
+                                     # a 3 x 3 V_c map: it comes while the pages still load (a new map's
+                                     # star once reached the browser before its figures), 17 CPU-s less
+                                     "RAILVIZ_MAP_POINTS": "3"})
     if any(i.get_closest_marker("smoke") for i in items):
         tmp = tmp_path_factory.mktemp("smoke")
         for name, (argv, out) in smoke_commands(tmp).items():

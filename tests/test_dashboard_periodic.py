@@ -221,3 +221,19 @@ def test_the_live_curve_process_gives_the_same_curve_and_a_dead_one_is_replaced(
         if periodic._PROCESS[0] is not None:
             periodic._PROCESS[0].shutdown(wait=True, cancel_futures=True)
             periodic._PROCESS[0] = None
+
+
+def test_the_servers_map_size_is_checked(monkeypatch):
+    """$RAILVIZ_MAP_POINTS sets the dashboard map's points per axis (the browser tests' server: 3);
+    a value outside 2-20 or not a whole number is refused in one line naming it."""
+    from railviz.dashboard.periodic import MAP_N, map_axes, map_points
+    from railviz.errors import UserError
+
+    monkeypatch.delenv("RAILVIZ_MAP_POINTS", raising=False)
+    assert map_points() == MAP_N == 10
+    monkeypatch.setenv("RAILVIZ_MAP_POINTS", "3")
+    assert [a[3] for a in map_axes()] == [3, 3]
+    for bad in ("1", "21", "3.5", "<b>x</b>", ""):
+        monkeypatch.setenv("RAILVIZ_MAP_POINTS", bad)
+        with pytest.raises(UserError, match="RAILVIZ_MAP_POINTS = .* is not allowed: must be a whole number from 2"):
+            map_points()

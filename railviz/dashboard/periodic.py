@@ -12,11 +12,12 @@ session are the same curve (a shared :class:`~railviz.dashboard.jobs.JobRegistry
 does not repeat every bay (a zone, a soft spot, hanging sleepers, a transition) has no periodic
 steady state: :class:`PeriodicCurve` then holds the reason instead of rows.
 
-The map (:func:`map_job`) is :data:`MAP_N` x :data:`MAP_N` points over the pad and ballast sliders'
+The map (:func:`map_job`) is :func:`map_points` x :func:`map_points` points over the pad and ballast sliders'
 ranges on the same grid, computed once per the other settings (:func:`map_key`) in the background.
 """
 from __future__ import annotations
 
+import os
 import threading
 from dataclasses import dataclass, field
 
@@ -30,7 +31,7 @@ from railviz.errors import UserError
 
 LIVE_SPEEDS = tuple(paper_speeds(40.0, 450.0, 10.0))     # km/h: 42 speeds
 LIVE_WORKERS = 2
-MAP_N = 10                                               # points per axis of the pad x ballast map
+MAP_N = 10                                              # points per axis of the pad x ballast map
 MAP_STEP_KMH = 20.0                                      # the map's coarse speed step [km/h]
 # settings the periodic steady state does not read: set to their defaults for its scenario
 NOT_PERIODIC = ("speed_kmh", "smooth", "corrugation_amplitude", "corrugation_wavelength", "rail_head",
@@ -168,11 +169,24 @@ def _live_process():
 
 
 # -- the map of V_c over pad x ballast stiffness ----------------------------------------------------------
+def map_points() -> int:
+    """Points per axis of the map: ``$RAILVIZ_MAP_POINTS`` (a whole number from 2 to 20; the browser
+    tests' server uses 3, whose map comes while the pages still load) or :data:`MAP_N`."""
+    raw = os.environ.get("RAILVIZ_MAP_POINTS")
+    if raw is None:
+        return MAP_N
+    n = int(raw) if raw.strip().isdigit() else 0
+    if not 2 <= n <= 20:
+        raise UserError(f"RAILVIZ_MAP_POINTS = {raw[:40]!r} is not allowed: must be a whole number from 2 to 20")
+    return n
+
+
 def map_axes() -> tuple[tuple, tuple]:
     """(key, from, to, n) of the map's axes: the pad and ballast sliders' ranges [N/m]."""
     pad, bal = SessionModel.param.pad_stiffness.bounds, SessionModel.param.ballast_stiffness.bounds
-    return (("track.pad_stiffness", pad[0] * 1e6, pad[1] * 1e6, MAP_N),
-            ("track.ballast_stiffness", bal[0] * 1e6, bal[1] * 1e6, MAP_N))
+    n = map_points()
+    return (("track.pad_stiffness", pad[0] * 1e6, pad[1] * 1e6, n),
+            ("track.ballast_stiffness", bal[0] * 1e6, bal[1] * 1e6, n))
 
 
 def map_key(inputs: dict) -> str:

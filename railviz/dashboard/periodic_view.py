@@ -27,13 +27,13 @@ from panel.io.document import hold
 from railviz.dashboard.jobs import HANDOVER_GRACE_S, LIVE, LIVE_FIRST_S
 from railviz.dashboard.periodic import (
     LIVE_TIMEOUT_S,
-    MAP_N,
     NOT_MAP,
     NOT_PERIODIC,
     ContactNote,
     curve_job,
     map_job,
     map_key,
+    map_points,
     own_point,
 )
 from railviz.dashboard.receptance import RECEPTANCES, prediction_for, receptance_job, receptance_key
@@ -275,7 +275,8 @@ class PeriodicView(pn.viewable.Viewer):
         if job.finished:
             self._show_map(job)
             return
-        self._mark_map(f"Computing the map of V_c over {MAP_N} × {MAP_N} pad and ballast stiffnesses "
+        n = map_points()
+        self._mark_map(f"Computing the map of V_c over {n} × {n} pad and ballast stiffnesses "
                        f"(linear periodic steady state, a few seconds)…", key)
         self.map_progress.value, self.map_progress.visible = 0, True
         if in_server():
@@ -312,15 +313,23 @@ class PeriodicView(pn.viewable.Viewer):
             return
         res = job.result
         if res is not self.map_result:
-            self.map_panels = [MapPanel(res, height=330), MapPanel(res, delta=True, height=330)]
-            self.map_plots.objects = [pn.pane.Bokeh(p.figure, sizing_mode="stretch_width") for p in self.map_panels]
+            # the star placed before the figures join the page: moved right after, its change reached the
+            # browser before the figures did ("reference ... isn't known", the star missing)
+            panels = [MapPanel(res, height=330), MapPanel(res, delta=True, height=330)]
+            x, y = own_point(self.model.inputs())
+            for p in panels:
+                p.set_own(x, y, "these settings")
+            self.map_panels = panels
+            self.map_plots.objects = [pn.pane.Bokeh(p.figure, sizing_mode="stretch_width") for p in panels]
             self.map_result = res
+        else:
+            self._move_marker()
         self.map_shown_key = job.key
         self.map_stale = False
         self.map_plots.styles = dimmed(False)
-        self._move_marker()
         self.map_status.object = esc(
-            f"V_c over pad × ballast stiffness ({MAP_N} × {MAP_N}, linear periodic steady state, {res.wall_s:.1f} s; "
+            f"V_c over pad × ballast stiffness ({len(res.x)} × {len(res.y)}, linear periodic steady state, "
+            f"{res.wall_s:.1f} s; "
             "the star is the session's point and follows the sliders; the map is recomputed when another setting "
             "changes)" + (". Across a dashed orange edge another peak of the curve governs: two peaks of comparable "
                           "prominence trade places there (the hover lists each point's next peaks)"
