@@ -140,3 +140,15 @@ def test_the_layer_table_is_the_soils_file_damping_included_and_its_table_is_sha
         for k in ("density", "shear_wave_speed", "poisson_ratio", "damping_ratio", "thickness", "youngs_modulus"):
             assert a[k] == pytest.approx(b[k], rel=1e-12), (k, a[k], b[k])
     assert soil_key(got) == soil_key(ref)
+
+
+
+def test_layer_table_titles_wrap_and_rows_keep_the_layers_order(view):
+    """The five titles fit a 1280 px window (wrapped, not cut to "…": the damping and thickness
+    titles were, seen in chromium) and the rows cannot be sorted (they are the layers, top to bottom)."""
+    from railviz.dashboard.ground import COLUMNS
+
+    w = view.layers_w
+    assert w.sortable is False
+    assert any("tabulator-col-title" in str(s) and "white-space: normal" in str(s) for s in w.stylesheets)
+    assert w.titles == COLUMNS and len(COLUMNS) == 5

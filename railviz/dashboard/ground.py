@@ -41,6 +41,12 @@ COLUMNS = {"density": "density [kg/m³]", "shear_wave_speed": "vs [m/s]", "poiss
            "damping_ratio": "ξ [-] (hysteretic damping)", "thickness": "thickness [m] (last: half-space)"}
 # the session settings the analysis uses (the response curve: the train and the track's variation too)
 GROUND_INPUTS = ("vehicle", "pad_stiffness", "ballast_stiffness", "cars", "track_variation")
+# the layer table: its titles wrap (one line each, "ξ [-] (hysteretic damping)" and the thickness's were cut
+# to "…" at a 1280 px window); not sortable (the rows are the layers top to bottom: a sorted table put the
+# half-space on top); room for the soft-clay preset's 5 layers under a two-line header [px]
+TABLE_CSS = (".tabulator .tabulator-header .tabulator-col .tabulator-col-content .tabulator-col-title "
+             "{ white-space: normal !important; text-overflow: clip !important; }")  # over the theme's
+TABLE_HEIGHT = 215
 RESPONSE_REFINE_KMH = 2.0      # the response curve's refinement step around its two largest peaks
 
 
@@ -126,7 +132,8 @@ class GroundView(pn.viewable.Viewer):
         self.figure = GroundFigure()
         self.soil_w = held(pn.widgets.Select).from_param(self.param.soil, width=220)
         self.layers_w = held(pn.widgets.Tabulator)(_table(load_soil(self.soil)), show_index=False, layout="fit_columns",
-                                             sizing_mode="stretch_width", height=170, titles=COLUMNS)
+                                             sizing_mode="stretch_width", height=TABLE_HEIGHT, titles=COLUMNS,
+                                             sortable=False, stylesheets=[TABLE_CSS])
         self.notice = pn.pane.Alert("", alert_type="warning", styles=dict(HIDDEN), css_classes=["rv-ground-stale"],
                                     sizing_mode="stretch_width")
         self.status = pn.pane.Markdown("", styles={"color": "#555"}, css_classes=["rv-ground-status"])
