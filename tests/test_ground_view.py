@@ -152,3 +152,20 @@ def test_layer_table_titles_wrap_and_rows_keep_the_layers_order(view):
     assert w.sortable is False
     assert any("tabulator-col-title" in str(s) and "white-space: normal" in str(s) for s in w.stylesheets)
     assert w.titles == COLUMNS and len(COLUMNS) == 5
+
+
+def test_a_cell_without_a_number_is_named_empty_not_nan(view, monkeypatch):
+    """Text typed into a number cell reaches the server as NaN (seen in chromium: "abc" in ξ was
+    told as "ξ = nan"); the message says the cell is empty, names the layer, ξ and the range."""
+    import railviz.dashboard.ground as ground_view
+
+    told = []
+    monkeypatch.setattr(ground_view, "notify", lambda msg, *a, **k: told.append(msg))
+    view.soil = "stiff"
+    table = view.layers_w.value.copy()
+    table.loc[1, "damping_ratio"] = float("nan")
+    view.layers_w.value = table
+    assert told == ["soil layers: layer 2: ξ = (empty: not a number) is not allowed: must be a number >= 0 and <= 0.5"]
+    assert "nan" not in view.notice.object
+    view.soil = "soft-clay"
+    view.soil = "stiff"

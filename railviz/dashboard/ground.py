@@ -47,6 +47,7 @@ GROUND_INPUTS = ("vehicle", "pad_stiffness", "ballast_stiffness", "cars", "track
 TABLE_CSS = (".tabulator .tabulator-header .tabulator-col .tabulator-col-content .tabulator-col-title "
              "{ white-space: normal !important; text-overflow: clip !important; }")  # over the theme's
 TABLE_HEIGHT = 215
+EMPTY = "(empty: not a number)"    # a table cell without a number, in the messages
 RESPONSE_REFINE_KMH = 2.0      # the response curve's refinement step around its two largest peaks
 
 
@@ -178,7 +179,10 @@ class GroundView(pn.viewable.Viewer):
                 try:
                     check_number(SoilLayer, k, v, f"layer {i}: {title.split(' [')[0]}")
                 except UserError as exc:
-                    problems.append(str(exc))
+                    # an empty cell, or text typed into it (the browser's number editor sends no number):
+                    # NaN in the table, said as what the user sees, not "= nan"
+                    empty = isinstance(v, float) and math.isnan(v)
+                    problems.append(str(exc).replace(" = nan ", f" = {EMPTY} ", 1) if empty else str(exc))
         if problems:
             return None, problems
         try:
