@@ -140,3 +140,32 @@ def test_the_layer_table_is_the_soils_file_damping_included_and_its_table_is_sha
         for k in ("density", "shear_wave_speed", "poisson_ratio", "damping_ratio", "thickness", "youngs_modulus"):
             assert a[k] == pytest.approx(b[k], rel=1e-12), (k, a[k], b[k])
     assert soil_key(got) == soil_key(ref)
+
+
+
+def test_layer_table_titles_wrap_and_rows_keep_the_layers_order(view):
+    """The five titles fit a 1280 px window (wrapped, not cut to "…": the damping and thickness
+    titles were, seen in chromium) and the rows cannot be sorted (they are the layers, top to bottom)."""
+    from railviz.dashboard.ground import COLUMNS
+
+    w = view.layers_w
+    assert w.sortable is False
+    assert any("tabulator-col-title" in str(s) and "white-space: normal" in str(s) for s in w.stylesheets)
+    assert w.titles == COLUMNS and len(COLUMNS) == 5
+
+
+def test_a_cell_without_a_number_is_named_empty_not_nan(view, monkeypatch):
+    """Text typed into a number cell reaches the server as NaN (seen in chromium: "abc" in ξ was
+    told as "ξ = nan"); the message says the cell is empty, names the layer, ξ and the range."""
+    import railviz.dashboard.ground as ground_view
+
+    told = []
+    monkeypatch.setattr(ground_view, "notify", lambda msg, *a, **k: told.append(msg))
+    view.soil = "stiff"
+    table = view.layers_w.value.copy()
+    table.loc[1, "damping_ratio"] = float("nan")
+    view.layers_w.value = table
+    assert told == ["soil layers: layer 2: ξ = (empty: not a number) is not allowed: must be a number >= 0 and <= 0.5"]
+    assert "nan" not in view.notice.object
+    view.soil = "soft-clay"
+    view.soil = "stiff"
