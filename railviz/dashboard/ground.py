@@ -38,7 +38,8 @@ from railviz.figures.ground import GroundFigure, ResponseFigure, verdict
 
 GROUNDS = JobRegistry(lambda: runtime.start().ground_pool, size=16, live=False)  # waits for the warm-up: own worker
 COLUMNS = {"density": "density [kg/m³]", "shear_wave_speed": "vs [m/s]", "poisson_ratio": "ν [-]",
-           "damping_ratio": "ξ [-] (hysteretic damping)", "thickness": "thickness [m] (last: half-space)"}
+           "damping_ratio": "ξ [-] (hysteretic; the response uses ≥ 0.01)",
+           "thickness": "thickness [m] (last: half-space)"}
 # the session settings the analysis uses (the response curve: the train and the track's variation too)
 GROUND_INPUTS = ("vehicle", "pad_stiffness", "ballast_stiffness", "cars", "track_variation")
 # the layer table: its titles wrap (one line each, "ξ [-] (hysteretic damping)" and the thickness's were cut
