@@ -226,6 +226,26 @@ def test_map_figure_heat_map_contours_and_own_point(tmp_path):
     assert "map-z_sl-own" in out.read_text() and "linear periodic steady state" in out.read_text()
 
 
+def test_a_coarse_maps_axes_of_positive_values_start_at_zero_at_the_lowest():
+    """Cells are centred on their grid points: a 3-point pad axis from 20 to 400 MN/m has cells 190
+    wide, whose first edge would be at -75 MN/m (seen on the dashboard's 3 x 3 and 4 x 4 maps: a
+    negative stiffness on the axis); the axis starts at 0 there, and the star's range check with it."""
+    from railviz.figures import vc_map as fig
+
+    res = synthetic_map()
+    res.x = [2e7, 2.1e8, 4e8]
+    res.critical_speed_kmh = [row[:3] for row in res.critical_speed_kmh]
+    res.critical_speed_delta_kmh = [row[:3] for row in res.critical_speed_delta_kmh]
+    res.other_peaks_kmh = res.other_peaks_delta_kmh = None
+    p = fig.MapPanel(res)
+    assert (p.figure.x_range.start, p.figure.x_range.end) == pytest.approx((0.0, 495.0))
+    assert p.figure.y_range.start == pytest.approx(50.0)                 # 100..300: its first edge stays
+    p.set_own(1e7, 2e8, "here")                                          # 10 MN/m: inside the axis
+    assert p.own_label.text == " here"
+    p.set_own(-1e7, 2e8, "here")
+    assert p.own_label.text == ""
+
+
 def test_flat_map_has_no_contours():
     from railviz.figures import vc_map as fig
 

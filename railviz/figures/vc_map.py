@@ -79,14 +79,17 @@ class MapPanel:
         self.own = ColumnDataSource({"x": [], "y": []}, name=f"map-{name}-own")
         p.scatter("x", "y", source=self.own, marker="star", size=16, fill_color="white", line_color="black",
                   line_width=1.5)
-        self._bounds = (x[0] - dx / 2, x[-1] + dx / 2, y[0] - dy / 2, y[-1] + dy / 2)
+        # each cell is centred on its grid point; an axis of positive values (stiffnesses, masses) starts at
+        # 0 at the lowest, not at a negative edge of a coarse map's first cell
+        x_lo, y_lo = (max(v[0] - d / 2, 0.0) if v[0] > 0 else v[0] - d / 2 for v, d in ((x, dx), (y, dy)))
+        self._bounds = (x_lo, x[-1] + dx / 2, y_lo, y[-1] + dy / 2)
         self.own_label = Label(x=float(x[0]), y=float(y[0]), text="", x_offset=8, text_font_size="11px",
                                text_color="white", background_fill_color="black", background_fill_alpha=0.4)
         self._name = res.scenario
         p.add_layout(self.own_label)
         self.set_own(x0, y0)
-        p.x_range = Range1d(float(x[0] - dx / 2), float(x[-1] + dx / 2))
-        p.y_range = Range1d(float(y[0] - dy / 2), float(y[-1] + dy / 2))
+        p.x_range = Range1d(float(x_lo), float(x[-1] + dx / 2))
+        p.y_range = Range1d(float(y_lo), float(y[-1] + dy / 2))
         p.add_layout(ColorBar(color_mapper=self.mapper, title="V_c [km/h]", width=10), "right")
         self.cells = ColumnDataSource(_cells(res, delta, xx, yy), name=f"map-{name}-cells")
         hit = p.rect("x", "y", width=dx, height=dy, source=self.cells, fill_alpha=0, line_alpha=0)
