@@ -163,3 +163,26 @@ def test_receptance_sizes_are_refused_or_run(epb, line):
         return
     event("computed")
     assert math.isfinite(res.peak_hz_direct) and res.field_w.shape[1] == res.field_x.size
+
+
+def _finite_state(s) -> bool:
+    arrays = (s.force, s.sleeper_deflection, s.block_deflection, s.rail_under_wheels, s.force_fine())
+    return all(np.all(np.isfinite(a)) for a in arrays) and math.isfinite(s.delta_dyn) and math.isfinite(s.z_sl)
+
+
+@settings(max_examples=max(settings.default.max_examples // 6, 10))     # 1000 with the thorough profile's // 3: passed
+@given(over=in_range, speed=st.one_of(st.floats(min_value=1.0, max_value=600.0), st.sampled_from([0.5, 3.0, 40.0])))
+def test_the_periodic_steady_state_is_finite_or_says_why(over, speed):
+    """Every value inside its declared bounds and any speed: the periodic steady state (its one
+    kernel call: lattice, Hill matrix, solve, histories) is finite, or a railviz error in one line
+    (a zone, a system too large at a low speed, a singular track), never another exception."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            s = railviz.steady_state("aln668", speed, **over)
+        except railviz.UserError as exc:
+            assert str(exc) and "\n" not in str(exc)
+            event(f"railviz error: {type(exc).__name__}")
+            return
+    event("finite state")
+    assert _finite_state(s)
