@@ -488,3 +488,16 @@ def test_a_curve_on_threads_is_the_curve_on_one_thread_in_the_order_asked():
         np.testing.assert_array_equal(s.force, alone.force)
         np.testing.assert_array_equal(s.sleeper_deflection, alone.sleeper_deflection)
     assert sorted(d for d, _ in seen) == list(range(1, len(speeds) + 1)) and {t for _, t in seen} == {len(speeds)}
+
+
+def test_a_singular_collocation_system_is_a_one_line_periodic_error(monkeypatch):
+    """LAPACK's LinAlgError from the kernel's solve (a resonance of the coupled system without
+    damping) reaches the caller as the one-line PeriodicError of a singular track, not as numpy's."""
+    import railviz.periodic.solve as solve
+
+    def singular(*args):
+        raise np.linalg.LinAlgError("Matrix is singular to machine precision.")
+
+    monkeypatch.setattr(solve, "steady_state_kernel", singular)
+    with pytest.raises(PeriodicError, match=r"^the periodic track is singular at 250 km/h [^\n]*$"):
+        steady_state(periodic_model(SC, **LIVE), 250 / 3.6)

@@ -576,8 +576,12 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
     F, rail = np.empty((nw, M)), np.empty((nw, M))
     fine = np.empty((nw, M * UPSAMPLE))
     h, hb = np.empty(N * M), np.empty(N * M)
-    if steady_state_kernel(float(speed), cell.bay, N, M, bay, _ground_values(ground, speed, cell, N, M), co.points,
-                           _vehicle_arrays(model), lw, sw, F, rail, fine, h, hb):
+    try:
+        status = steady_state_kernel(float(speed), cell.bay, N, M, bay, _ground_values(ground, speed, cell, N, M),
+                                     co.points, _vehicle_arrays(model), lw, sw, F, rail, fine, h, hb)
+    except np.linalg.LinAlgError:
+        status = 1                     # the collocation system singular: an undamped resonance of the coupled system
+    if status:
         raise _singular(speed)
     state = SteadyState(float(speed), cell.bay / speed, F, model.static_load, model.r_static, co.tau / speed, h, N,
                         M, rail, {"f_max_hz": model.f_max, "ring_m": N * cell.bay}, hb)
