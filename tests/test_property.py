@@ -44,19 +44,26 @@ def _finite_result(res) -> bool:
     return all(np.all(np.isfinite(a)) for a in arrays) and math.isfinite(res.delta_dyn) and math.isfinite(res.z_sl)
 
 
-@given(over=overrides, speed=speeds)
-@example(over={}, speed=5e-324)                 # > 0 km/h but 0 m/s: once a ZeroDivisionError
-def test_finite_results_or_a_railviz_error(over, speed):
+def _finite_or_railviz_error(compute, finite, label=lambda exc: type(exc).__name__) -> None:
+    """``compute()`` (warnings silenced) gives a result ``finite`` accepts, or a railviz error in one
+    line (``label(exc)`` recorded as a hypothesis event)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            res = railviz.simulate("aln668", speed, max_steps=1500, **{**BASE, **over})
+            res = compute()
         except railviz.UserError as exc:
             assert str(exc) and "\n" not in str(exc)
-            event(f"railviz error: {type(exc).__name__}")
+            event(f"railviz error: {label(exc)}")
             return
     event("finite result")
-    assert _finite_result(res)
+    assert finite(res)
+
+
+@given(over=overrides, speed=speeds)
+@example(over={}, speed=5e-324)                 # > 0 km/h but 0 m/s: once a ZeroDivisionError
+def test_finite_results_or_a_railviz_error(over, speed):
+    _finite_or_railviz_error(lambda: railviz.simulate("aln668", speed, max_steps=1500, **{**BASE, **over}),
+                             _finite_result)
 
 
 def _inside(p):
@@ -77,16 +84,8 @@ in_range = st.lists(st.sampled_from([k for k in KEYS if k[1] != "line_length"]),
 @example(over={"excitation.flat_length": 8.3e-160}, speed=200.0)    # once overflowed in a resolution check
 def test_values_inside_their_bounds_run_or_say_why(over, speed):
     """Every value inside its declared bounds: a finite run, or a railviz error naming the reason."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:
-            res = railviz.simulate("aln668", speed, max_steps=1500, **{**BASE, **over})
-        except railviz.UserError as exc:
-            assert str(exc) and "\n" not in str(exc)
-            event(f"railviz error: {str(exc)[:60]}")
-            return
-    event("finite result")
-    assert _finite_result(res)
+    _finite_or_railviz_error(lambda: railviz.simulate("aln668", speed, max_steps=1500, **{**BASE, **over}),
+                             _finite_result, lambda exc: str(exc)[:60])
 
 
 # -- products of sizes: an estimate-based refusal or a result, never a hang --------------------------
@@ -176,13 +175,4 @@ def test_the_periodic_steady_state_is_finite_or_says_why(over, speed):
     """Every value inside its declared bounds and any speed: the periodic steady state (its one
     kernel call: lattice, Hill matrix, solve, histories) is finite, or a railviz error in one line
     (a zone, a system too large at a low speed, a singular track), never another exception."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:
-            s = railviz.steady_state("aln668", speed, **over)
-        except railviz.UserError as exc:
-            assert str(exc) and "\n" not in str(exc)
-            event(f"railviz error: {type(exc).__name__}")
-            return
-    event("finite state")
-    assert _finite_state(s)
+    _finite_or_railviz_error(lambda: railviz.steady_state("aln668", speed, **over), _finite_state)
