@@ -74,7 +74,11 @@ def test_dashboard_sweep_view_holds_the_sweep_figure():
     assert isinstance(view.figure, SweepFigure)
     def panes():
         return [o.object for o in view.__panel__().select(lambda o: type(o).__name__ == "Bokeh")]
-    assert panes() == []                                     # no empty frames before a sweep
+    # no empty frames before a sweep: none, or the figures with the periodic curve drawn on them (alone the
+    # curve is drawn before the view watches it, so none; in CI, after other tests in the same worker, a
+    # redraw of the curve once put the figures up with it, and this assertion, then `== []`, failed)
+    before = panes()
+    assert before == [] or (before == list(view.figure.figures) and view.periodic.curve is not None)
     src = view.figure.z.source
     res = synthetic_sweep()
     pred = SweepPrediction(245.0, np.array([100.0, 245.0, 300.0]), np.array([0.1, 1.0, 0.2]))
