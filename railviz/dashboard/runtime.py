@@ -198,6 +198,7 @@ def on_session(callback, then=None):
     def call(*args):
         def run():
             # held: the callback's changes go to the browser as one message
+            t0 = time.perf_counter()
             with set_curdoc(doc):
                 with hold(doc):
                     try:
@@ -206,6 +207,10 @@ def on_session(callback, then=None):
                         pn.state._handle_exception(exc)
                 if then is not None:
                     then()
+            if TIMING and time.perf_counter() - t0 > 0.02:
+                LOG.warning("railviz-timing %s held the event loop %.3f s (at=%.3f)",
+                            getattr(callback, "__qualname__", type(callback).__name__),
+                            time.perf_counter() - t0, time.time())
         try:
             doc.add_next_tick_callback(run)
         except Exception:  # noqa: BLE001 - the session was closed meanwhile
