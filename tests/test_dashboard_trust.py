@@ -170,6 +170,32 @@ def test_progress_only_moves_forward():
     assert job.fraction == pytest.approx(1.0)
 
 
+def test_the_sweep_bar_moves_while_its_runs_are_under_way():
+    """A job's ``progress.work(done, total)`` (the rows' share of the steps done, from the sweep's
+    workers) moves the bar before a row has ended; a row's end counts as much as its steps; the
+    status's run count stays whole."""
+    from railviz.dashboard.critical import CriticalSpeedView
+    from railviz.dashboard.jobs import JobRegistry
+
+    view = CriticalSpeedView(model=SessionModel())
+    reported, end = threading.Event(), threading.Event()
+
+    def fn(progress):
+        progress(0, 10)
+        progress.work(0.4, 10)
+        reported.set()
+        end.wait(30)
+
+    with ThreadPoolExecutor(1) as ex:
+        job = JobRegistry(ex).get_or_start(("d", tuple(range(10)), False), fn)
+        assert reported.wait(30)
+        assert job.done == 0 and view.bar_fraction(job) == pytest.approx(0.04)
+        job.progress(1, 10)
+        job.work(0.9, 10)                                   # behind the row count: the count holds
+        assert job.done == 1 and view.bar_fraction(job) == pytest.approx(0.1)
+        end.set()
+
+
 def test_exports_carry_the_settings_and_are_named_after_them(shared_receptances, no_ground_response):
     from railviz.dashboard.app import Dashboard
 

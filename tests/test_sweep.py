@@ -189,3 +189,60 @@ def test_peaks_at_aliased_speeds_are_left_out(fake, tmp_path):
     assert res.artefact_peaks_kmh["z_sl_mm"] == [300.0]
     assert res.summary()["critical_speed_with_artefacts_kmh"] == 300.0
     assert SweepResult("x", "d", False, rows).critical_speed_kmh == 300.0
+
+
+@pytest.mark.parametrize("pool", ["serial", "threads"])
+def test_a_sweeps_work_share_moves_while_its_runs_are_under_way(pool, monkeypatch):
+    """progress.work(done, total): while the runs are under way (before any row arrives) the done
+    share is a fraction between 0 and 1, it never decreases, and ends at the rows' count.  Chunks
+    of 2 ms of the cost model's work: every run returns between its steps many times."""
+    from railviz.engine import integrate
+
+    monkeypatch.setattr(integrate, "CHUNK_S", 0.002)
+    seen = []
+
+    class Progress:
+        def __call__(self, done, total):
+            seen.append(("rows", done, total))
+
+        def work(self, done, total):
+            seen.append(("work", done, total))
+
+    speeds = [100.0, 140.0, 180.0, 220.0]
+    kw = dict(cache=False, refine=False, smooth=True, **SHORT)
+    res = railviz.sweep("aln668", speeds, progress=Progress(),
+                        **(dict(workers=1) if pool == "serial" else dict(workers=2, pool="threads")), **kw)
+    assert res.pool == pool and len(res.rows) == 4
+    work = [d for kind, d, _ in seen if kind == "work"]
+    first_row = next(k for k, (kind, d, _) in enumerate(seen) if kind == "rows" and d > 0)
+    assert any(kind == "work" and 0.0 < d < 1.0 for kind, d, _ in seen[:first_row]), seen[:8]
+    assert work == sorted(work) and work[-1] == 4 and all(t == 4 for _, _, t in seen)
+    ref = railviz.sweep("aln668", speeds, workers=1, **kw)     # the reports change no result
+    assert [r["z_sl_mm"] for r in res.rows] == [r["z_sl_mm"] for r in ref.rows]
+
+
+def test_a_sweeps_work_share_comes_from_worker_processes():
+    """On a process pool the workers send the runs under way between chunks: two long runs (40,
+    42 km/h: several chunks of the cost model's 0.25 s) report fractions before their rows."""
+    from railviz.engine import integrate
+    from railviz.engine.cost import ns_per_step
+
+    sc = railviz.load_scenario("aln668")
+    p = integrate.prepare(sc)
+    steps = sc.settings["line_length"] / (40 / 3.6) / sc.settings["dt"]
+    assert steps > 2 * integrate.CHUNK_S / (ns_per_step(p.n_dof, 1) * 1e-9)   # several chunks (else no report is due)
+    seen = []
+
+    class Progress:
+        def __call__(self, done, total):
+            seen.append(("rows", done))
+
+        def work(self, done, total):
+            seen.append(("work", done))
+
+    res = railviz.sweep("aln668", [40.0, 42.0], workers=2, pool="processes", cache=False, refine=False, smooth=True,
+                        progress=Progress())
+    assert res.pool == "processes"
+    first_row = next(k for k, (kind, d) in enumerate(seen) if kind == "rows" and d > 0)
+    assert any(kind == "work" and 0.0 < d < 1.0 for kind, d in seen[:first_row]), seen
+    assert [d for kind, d in seen if kind == "work"][-1] == 2

@@ -89,13 +89,16 @@ def _row(summary: dict) -> dict:
     return {k: summary[k] for k in ROW_FIELDS}
 
 
-def compute_rows_quiet(scenario, speeds_kmh, limits=None, group=None) -> list[dict]:
+def compute_rows_quiet(scenario, speeds_kmh, limits=None, group=None, work=False) -> list[dict]:
     """:func:`compute_rows` without the per-run warnings (for worker processes): each row also sent
-    as (group, k, row) to the parent's queue the worker was started with (:func:`_worker_init`)."""
+    as (group, k, row) to the parent's queue the worker was started with (:func:`_worker_init`),
+    and with ``work`` the runs under way as (group, None, {k: fraction done}) between chunks."""
+    from railviz.engine.integrate import reporting_work
     from railviz.engine.run import RailvizWarning
 
-    post = None if group is None or _OUTBOX is None else (lambda k, row: _OUTBOX.put((group, k, row)))
-    with warnings.catch_warnings():
+    sending = group is not None and _OUTBOX is not None
+    post = (lambda k, row: _OUTBOX.put((group, k, row))) if sending else None
+    with warnings.catch_warnings(), reporting_work(_sender(_OUTBOX.put, group) if sending and work else None):
         warnings.simplefilter("ignore", RailvizWarning)
         return compute_rows(scenario, speeds_kmh, limits, post)
 
@@ -186,14 +189,20 @@ class _Stop:
             self.process.set()
 
 
-def _rows_until(stop, rows, scenario, speeds_kmh, limits=None, group=None, run_queue=None) -> list[dict]:
+def _rows_until(stop, rows, scenario, speeds_kmh, limits=None, group=None, work=False, run_queue=None) -> list[dict]:
     """:func:`compute_rows` in a pool thread, stopping within a chunk of steps once ``stop`` is set;
-    each row also put on ``rows`` as (group, k, row) as its run ends; ``run_queue`` as there."""
-    from railviz.engine.integrate import stop_when
+    each row also put on ``rows`` as (group, k, row) as its run ends, and with ``work`` the runs
+    under way as (group, None, {k: fraction of its steps done}) between chunks; ``run_queue`` as there."""
+    from railviz.engine.integrate import reporting_work, stop_when
 
-    with stop_when(stop):
+    with stop_when(stop), reporting_work(_sender(rows.put, group) if work else None):
         shared = {} if run_queue is None else {"run_queue": run_queue}
         return compute_rows(scenario, speeds_kmh, limits, lambda k, row: rows.put((group, k, row)), **shared)
+
+
+def _sender(put, group):
+    """A :func:`railviz.engine.integrate.reporting_work` callback putting (group, None, under_way)."""
+    return lambda under_way: put((group, None, under_way))
 
 
 _OUTBOX = None   # in a worker process: the parent's queue of rows (set by _worker_init)
@@ -329,7 +338,10 @@ def run_rows(tasks, *, workers=None, pool=None, scheduler=None, cache=True, cach
     ``"processes"`` (default :data:`DEFAULT_POOL`).  scheduler: a Dask scheduler address or
     ``distributed.Client`` (then workers/pool are ignored).  cache / cache_dir: see
     :mod:`railviz.analysis.cache`.  progress(done, total) is called in this thread as rows arrive;
-    done_before/total let several batches share one bar.  limits: passed to every run.
+    done_before/total let several batches share one bar; if ``progress`` also has a method
+    ``work(done, total)``, that is called with ``done`` a float as the local workers' runs advance
+    (:class:`_WorkShare`: a bar that moves while the longest runs are under way).  limits: passed
+    to every run.
     worker_timeout: seconds a Dask batch waits with no worker alive before it stops
     (:class:`NoWorkerError`; default DEFAULT_WORKER_TIMEOUT_S).
     """
@@ -362,10 +374,13 @@ def _run_rows(tasks, workers, pool, client, cache, cache_dir, progress, done_bef
     if progress:
         progress(done, total)
 
+    work = _WorkShare(tasks, todo, getattr(progress, "work", None), done, total)
+
     def finish(i, row):
         nonlocal done, cache
         out[i] = row
         batch.n_computed += 1
+        work.ended(i)
         if cache:
             try:
                 caches[tasks[i][0].digest()].put(row)
@@ -377,6 +392,7 @@ def _run_rows(tasks, workers, pool, client, cache, cache_dir, progress, done_bef
         done += 1
         if progress:
             progress(done, total)
+        work.report()
 
     # longest runs (lowest speeds) first; each group of a scenario's speeds goes to the batch kernel
     todo.sort(key=lambda i: tasks[i][1])
@@ -401,9 +417,12 @@ def _run_rows(tasks, workers, pool, client, cache, cache_dir, progress, done_bef
 
         if batch.workers == 1:
             batch.pool = "serial"
+            from railviz.engine.integrate import reporting_work
+
             for g in groups:
-                rows = compute_rows(tasks[g[0]][0], [tasks[i][1] for i in g], limits,
-                                    lambda k, row, g=g: take(g[k], row))
+                with reporting_work(work.under_way_of(g) if work.wanted else None):
+                    rows = compute_rows(tasks[g[0]][0], [tasks[i][1] for i in g], limits,
+                                        lambda k, row, g=g: take(g[k], row))
                 for i, row in zip(g, rows):
                     take(i, row)
             return out
@@ -412,15 +431,19 @@ def _run_rows(tasks, workers, pool, client, cache, cache_dir, progress, done_bef
 
         shared = _shared_queues(tasks, groups) if pool == "threads" else [None] * len(groups)
         try:
-            pending = {ex.submit(fn, tasks[g[0]][0], [tasks[i][1] for i in g], limits, n,
+            pending = {ex.submit(fn, tasks[g[0]][0], [tasks[i][1] for i in g], limits, n, work.wanted,
                                  *([] if q is None else [q])): n
                        for n, (g, q) in enumerate(zip(groups, shared))}
             for f in pending:                # a queue done wakes the loop at once (None on the queue)
                 f.add_done_callback(lambda f: stop.rows.put(None))
             while pending:
                 for item in stop.arrived(ROW_POLL_S):
-                    if item is not None:
-                        n, k, row = item
+                    if item is None:
+                        continue
+                    n, k, row = item
+                    if k is None:               # the runs under way in group n: {k: fraction done}
+                        work.under_way_of(groups[n])(row)
+                    else:
                         take(groups[n][k], row)
                 for f in [f for f in pending if f.done()]:
                     for i, row in zip(groups[pending.pop(f)], f.result()):
@@ -433,6 +456,50 @@ def _run_rows(tasks, workers, pool, client, cache, cache_dir, progress, done_bef
             ex.shutdown(wait=True, cancel_futures=True)
             stop.close()
     return out
+
+
+class _WorkShare:
+    """The share of a batch's work done, in rows, for ``progress.work(done, total)`` (if the
+    progress callback has that method): the rows done before and from the cache, each computed
+    row's share of the computed rows by its steps (a run's steps go as 1 / speed), and the runs
+    under way by the fraction of their steps done (reported by the workers between chunks:
+    :func:`railviz.engine.integrate.reporting_work`).  A float that never decreases, and equals
+    the rows done once they all are."""
+
+    def __init__(self, tasks, todo, fn, done: int, total: int):
+        self.fn, self.wanted = fn, fn is not None
+        self.base, self.total, self.n = done, total, len(todo)
+        steps = dict(zip(todo, _steps(tasks, todo))) if todo else {}
+        whole = sum(steps.values()) or 1
+        self.weight = {i: st / whole for i, st in steps.items()}
+        self.ended_share = 0.0
+        self.ended_rows: set = set()
+        self.under_way: dict = {}          # task index -> fraction of its steps done
+        self.shown = float(done)
+
+    def ended(self, i) -> None:
+        if i not in self.ended_rows:
+            self.ended_rows.add(i)
+            self.ended_share += self.weight.get(i, 0.0)
+        self.under_way.pop(i, None)
+
+    def under_way_of(self, group):
+        """A callback taking a worker's {k: fraction} for the task indices ``group``."""
+        def got(fractions: dict) -> None:
+            for k, f in fractions.items():
+                i = group[k]
+                if i not in self.ended_rows:
+                    self.under_way[i] = max(self.under_way.get(i, 0.0), min(1.0, float(f)))
+            self.report()
+        return got
+
+    def report(self) -> None:
+        if not self.wanted:
+            return
+        share = self.ended_share + sum(self.weight.get(i, 0.0) * f for i, f in self.under_way.items())
+        rows = self.base + (self.n if len(self.ended_rows) == self.n else min(share, 1.0) * self.n)
+        self.shown = max(self.shown, rows)
+        self.fn(self.shown, self.total)
 
 
 GROUP = 16   # the most runs whose records a batch-kernel call holds at once (its widest lanes)

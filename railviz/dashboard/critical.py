@@ -253,12 +253,13 @@ class CriticalSpeedView(pn.viewable.Viewer):
         follows), then the refinement runs; never decreasing."""
         n = len(job.key[1])
         refine = bool(job.key[2])
+        done = job.done_work                 # the runs under way counted by their steps done
         if job.finished:
             f = 1.0
         elif job.total > n:
-            f = COARSE_SHARE + (1 - COARSE_SHARE) * (job.done - n) / (job.total - n)
+            f = COARSE_SHARE + (1 - COARSE_SHARE) * (done - n) / (job.total - n)
         elif job.total:
-            f = (COARSE_SHARE if refine else 1.0) * job.done / job.total
+            f = (COARSE_SHARE if refine else 1.0) * done / job.total
         else:
             f = 0.0
         self._bar = max(self._bar, min(1.0, f))

@@ -45,8 +45,10 @@ class Job:
         self.key = key
         self.yields = yields     # a heavier job: its progress reports wait for pending live curves
         self.done, self.total = 0, 0
+        self.work_done = 0.0     # rows done, counting the runs under way by their steps (a float)
         self._fraction = 0.0
         self.future: Future | None = None
+        self.reporter = _Reporter(self)
 
     def progress(self, done: int, total: int) -> None:
         """Record progress; the fraction shown never goes back (a sweep adds refinement runs to
@@ -61,6 +63,19 @@ class Job:
         self.done, self.total = int(done), int(total)
         if self.total:
             self._fraction = max(self._fraction, min(1.0, self.done / self.total))
+
+    def work(self, done: float, total: int) -> None:
+        """Record the rows' share of the work done (``progress.work`` of
+        :func:`railviz.analysis.runner.run_rows`: a run under way counts by its steps done)."""
+        check_running()
+        self.work_done, self.total = max(self.work_done, float(done)), int(total)
+        if self.total:
+            self._fraction = max(self._fraction, min(1.0, self.work_done / self.total))
+
+    @property
+    def done_work(self) -> float:
+        """Rows done, the runs under way counted by their steps done (>= ``done``)."""
+        return max(float(self.done), self.work_done)
 
     @property
     def finished(self) -> bool:
@@ -218,6 +233,20 @@ def _timer(delay: float, fn) -> threading.Timer:
 LIVE = LiveFirst()
 
 
+class _Reporter:
+    """What a job's ``fn`` is given as ``progress``: ``progress(done, total)`` (:meth:`Job.progress`)
+    and ``progress.work(done, total)`` (:meth:`Job.work`)."""
+
+    def __init__(self, job: Job):
+        self._job = job
+
+    def __call__(self, done, total) -> None:
+        self._job.progress(done, total)
+
+    def work(self, done, total) -> None:
+        self._job.work(done, total)
+
+
 class JobRegistry:
     """Key -> Job; :meth:`get_or_start` starts a job only if none exists for the key.
 
@@ -254,7 +283,7 @@ class JobRegistry:
                 return job
             job = Job(key, yields=self._yields)
             # submitted before the job is visible: another thread never sees a job without a future
-            job.future = self._submit(fn, job.progress)
+            job.future = self._submit(fn, job.reporter)
             (self._pinned if pin else self._jobs)[key] = job
         job.future.add_done_callback(lambda f, k=key: self._drop_failed(k, f))
         return job

@@ -17,7 +17,16 @@ import threading
 
 import numpy as np
 
-from railviz.engine.integrate import Prepared, Raw, check_stop, chunk_steps, diverged, start_state, vehicle_of
+from railviz.engine.integrate import (
+    Prepared,
+    Raw,
+    check_stop,
+    chunk_steps,
+    diverged,
+    report_work,
+    start_state,
+    vehicle_of,
+)
 from railviz.errors import SimulationError
 from railviz_kernels import newmark
 from railviz_kernels.batch import LANE_WIDTHS, run_batch
@@ -263,3 +272,6 @@ def integrate_each(p: Prepared, wheel_x0, speeds, n_steps, rec_dof, on_done, *, 
             batch.release(b)
         if more:
             check_stop(int(batch.records.reached.min()), int(batch.steps.max()))
+            reached, steps = batch.records.reached, batch.steps
+            report_work({order[b]: reached[b] / steps[b]
+                         for b in np.flatnonzero((reached > 0) & (reached < steps)).tolist()})

@@ -77,6 +77,27 @@ def yielding(wait, chunk_s: float):
         _stop.wait, _stop.chunk_s = before
 
 
+def report_work(under_way: dict) -> None:
+    """Inside :func:`reporting_work`: hand its callback ``under_way`` = {run index: fraction of
+    its steps done} of the runs started and not ended (between two chunks of a batch); else nothing."""
+    fn = getattr(_stop, "work", None)
+    if fn is not None:
+        fn(under_way)
+
+
+@contextmanager
+def reporting_work(fn):
+    """Batches integrated in this thread inside the block call ``fn(under_way)`` between their
+    chunks (:func:`report_work`): a sweep's progress bar moves while its longest runs are under
+    way, not only as runs end.  ``fn`` None: no reports."""
+    before = getattr(_stop, "work", None)
+    _stop.work = fn
+    try:
+        yield
+    finally:
+        _stop.work = before
+
+
 @contextmanager
 def stop_when(event):
     """:func:`set_stop_event` for the block only."""
