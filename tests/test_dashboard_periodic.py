@@ -195,7 +195,7 @@ def test_the_live_curve_process_gives_the_same_curve_and_a_dead_one_is_replaced(
     try:
         there = periodic.compute_in_process(inputs)
         assert there.rows == here.rows and (there.vc, there.vc_delta) == (here.vc, here.vc_delta)
-        ex = periodic._PROCESS[0]
+        ex = periodic.LIVE_PROCESS.executor
         (pid,) = list(ex._processes)
         os.kill(pid, signal.SIGKILL)
         for _ in range(100):                         # the pool notices its worker's death
@@ -203,10 +203,10 @@ def test_the_live_curve_process_gives_the_same_curve_and_a_dead_one_is_replaced(
                 break
             time.sleep(0.05)
         again = periodic.compute_in_process(inputs)
-        assert periodic._PROCESS[0] is not ex
+        assert periodic.LIVE_PROCESS.executor is not ex
         assert again.rows == here.rows
         # a curve beyond the limit is stopped with a message (its process ended), the next one computed
-        procs = list(periodic._PROCESS[0]._processes.values())
+        procs = list(periodic.LIVE_PROCESS.executor._processes.values())
         limit, periodic.LIVE_TIMEOUT_S = periodic.LIVE_TIMEOUT_S, 1e-4
         try:
             with pytest.raises(UserError, match="took more than"):
@@ -215,12 +215,10 @@ def test_the_live_curve_process_gives_the_same_curve_and_a_dead_one_is_replaced(
             periodic.LIVE_TIMEOUT_S = limit
         for p in procs:
             p.join(10)
-        assert periodic._PROCESS[0] is None and not any(p.is_alive() for p in procs)
+        assert periodic.LIVE_PROCESS.executor is None and not any(p.is_alive() for p in procs)
         assert periodic.compute_in_process(inputs).rows == here.rows
     finally:
-        if periodic._PROCESS[0] is not None:
-            periodic._PROCESS[0].shutdown(wait=True, cancel_futures=True)
-            periodic._PROCESS[0] = None
+        periodic.LIVE_PROCESS.shutdown()
 
 
 def test_the_servers_map_size_is_checked(monkeypatch):

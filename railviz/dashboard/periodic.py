@@ -18,7 +18,6 @@ ranges on the same grid, computed once per the other settings (:func:`map_key`) 
 from __future__ import annotations
 
 import os
-import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,6 +26,7 @@ from railviz.analysis.sweep import paper_speeds
 from railviz.dashboard import runtime
 from railviz.dashboard.jobs import JobRegistry
 from railviz.dashboard.session import SessionModel
+from railviz.dashboard.side import SideProcess, SideTimeout
 from railviz.errors import UserError
 
 LIVE_SPEEDS = tuple(paper_speeds(40.0, 450.0, 10.0))     # km/h: 42 speeds
@@ -110,62 +110,26 @@ def curve_job(inputs: dict, pin: bool = False):
     return CURVES.get_or_start(curve_key(snap), compute, pin=pin)
 
 
-_PROCESS: list = [None]
-_PROCESS_LOCK = threading.Lock()
+LIVE_PROCESS = SideProcess("live periodic curve")
 
 
 def compute_in_process(inputs: dict) -> PeriodicCurve:
-    """:func:`compute_curve` in the served dashboard's live-curve process (started on first use; a
-    new one if it died).  Why a process: each steady state releases the GIL for its kernel call
-    (:mod:`railviz_kernels.periodic_state`; a dozen calls a speed before 2026-12-21) and takes it
-    back after it; beside a thread running Python (the event loop handling a slider change, building
-    a page or serialising an update) each taking back can wait for the switch interval (5 ms):
-    measured in one process with the dozen calls, 0.056 s alone and 2.0-2.9 s beside one Python
-    thread (0.24-0.34 s with a 0.2 ms switch interval).  In a process of its own the curve shares the
-    cores, not the GIL.  The process ignores Ctrl-C (the server's) and
-    dies with the server (:func:`railviz.analysis.runner._worker_init`)."""
-    from concurrent.futures import TimeoutError as FutureTimeout
-    from concurrent.futures.process import BrokenProcessPool
-
-    for attempt in (0, 1):
-        with _PROCESS_LOCK:
-            if _PROCESS[0] is None:
-                _PROCESS[0] = _live_process()
-            ex = _PROCESS[0]
-        try:
-            return ex.submit(compute_curve, inputs).result(timeout=LIVE_TIMEOUT_S)
-        except FutureTimeout:
-            _drop(ex, kill=True)
-            raise UserError(f"the periodic curve took more than {LIVE_TIMEOUT_S:g} s and was stopped "
-                            f"(the live curve's limit); the time-domain sweep still runs") from None
-        except BrokenProcessPool:
-            _drop(ex)
-            if attempt:
-                raise
+    """:func:`compute_curve` in the served dashboard's live-curve process (:data:`LIVE_PROCESS`,
+    started on first use; a new one if it died).  Why a process (:mod:`railviz.dashboard.side`):
+    each steady state releases the GIL for its kernel call (:mod:`railviz_kernels.periodic_state`;
+    a dozen calls a speed before 2026-12-21) and takes it back after it; beside a thread running
+    Python (the event loop handling a slider change, building a page or serialising an update)
+    each taking back can wait for the switch interval (5 ms): measured in one process with the
+    dozen calls, 0.056 s alone and 2.0-2.9 s beside one Python thread (0.24-0.34 s with a 0.2 ms
+    switch interval).  In a process of its own the curve shares the cores, not the GIL."""
+    try:
+        return LIVE_PROCESS.run(compute_curve, inputs, timeout_s=LIVE_TIMEOUT_S)
+    except SideTimeout:
+        raise UserError(f"the periodic curve took more than {LIVE_TIMEOUT_S:g} s and was stopped "
+                        f"(the live curve's limit); the time-domain sweep still runs") from None
 
 
 LIVE_TIMEOUT_S = 120.0   # the longest a live curve may take in its process (~0.1 s at the defaults) [s]
-
-
-def _drop(ex, kill: bool = False) -> None:
-    """Forget the live-curve process ``ex`` (the next curve starts a new one); ``kill``: end it too."""
-    with _PROCESS_LOCK:
-        if _PROCESS[0] is ex:
-            _PROCESS[0] = None
-    if kill:
-        for proc in list(getattr(ex, "_processes", {}).values()):
-            proc.kill()
-        ex.shutdown(wait=False, cancel_futures=True)
-
-
-def _live_process():
-    import os
-    from concurrent.futures import ProcessPoolExecutor
-
-    from railviz.analysis.runner import _worker_init, process_context
-
-    return ProcessPoolExecutor(1, mp_context=process_context(), initializer=_worker_init,
-                               initargs=(os.getpid(), None))
 
 
 # -- the map of V_c over pad x ballast stiffness ----------------------------------------------------------

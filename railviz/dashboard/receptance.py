@@ -20,10 +20,14 @@ from railviz.dashboard.jobs import JobRegistry
 from railviz.dashboard.runtime import dimmed, held, in_server, notify, on_session, watch_after_curve
 from railviz.dashboard.safe import esc
 from railviz.dashboard.session import SessionModel, describe_changes, error_message
+from railviz.dashboard.side import SideProcess
 from railviz.figures.receptance import ReceptanceFigure, ReceptanceFigureData
 from railviz.figures.sweep import SweepPrediction
 
 RECEPTANCES = JobRegistry(lambda: runtime.start().job_pool, size=16, live=False)
+# in a server the receptances are computed in a process of their own, at a lower priority
+# (railviz.dashboard.side: in a server thread they held the next slider step 0.15-0.4 s)
+RECEPTANCE_PROCESS = SideProcess("receptance", nice=10)
 EXCITATIONS = {"midspan": "midspan", "on-sleeper": "on a sleeper"}
 FRAMES = 36
 
@@ -36,8 +40,16 @@ def receptance_key(scenario, excitation: str) -> tuple:
 def receptance_job(scenario, excitation: str, pin: bool = False):
     """The shared receptance job of a scenario (speed and corrugation do not matter)."""
     sc = scenario.smooth_rail()
-    return RECEPTANCES.get_or_start(receptance_key(sc, excitation),
-                                    lambda progress: ReceptanceFigureData.compute(sc, excitation), pin=pin)
+    return RECEPTANCES.get_or_start(receptance_key(sc, excitation), lambda progress: compute_receptance(sc, excitation),
+                                    pin=pin)
+
+
+def compute_receptance(scenario, excitation: str) -> ReceptanceFigureData:
+    """:meth:`ReceptanceFigureData.compute`; in a server (:attr:`railviz.dashboard.runtime.Runtime.
+    live_in_process`) in :data:`RECEPTANCE_PROCESS`."""
+    if runtime.start().live_in_process:
+        return RECEPTANCE_PROCESS.run(ReceptanceFigureData.compute, scenario, excitation)
+    return ReceptanceFigureData.compute(scenario, excitation)
 
 
 def prediction_for(scenario) -> SweepPrediction | None:

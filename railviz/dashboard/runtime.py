@@ -47,7 +47,7 @@ class Runtime:
     ground_pool: ThreadPoolExecutor   # ground analyses: they wait for the warm-up, on a worker of their own
     live_pool: ThreadPoolExecutor | None = None   # the live periodic curves (each ~0.1 s; never behind a sweep)
     map_pool: ThreadPoolExecutor | None = None    # the V_c maps (seconds each; one at a time)
-    live_in_process: bool = False    # the live periodic curves computed in a process of their own (a server)
+    live_in_process: bool = False    # the live periodic curves and the receptances in processes of their own (a server)
     warmed: threading.Event = field(default_factory=threading.Event)
     warmup: threading.Thread | None = None
 
@@ -60,7 +60,8 @@ def start(warm=None, live_in_process: bool = False) -> Runtime:
     """The process's runtime, created on the first call (idempotent).  ``warm()``, if given on
     the first call, runs on a thread of its own; :func:`after_warmup` waits for it.
     ``live_in_process`` (a server; ``RAILVIZ_LIVE_PROCESS=0`` turns it off): the live periodic
-    curves are computed in a worker process (:func:`railviz.dashboard.periodic.curve_job`).
+    curves are computed in a worker process (:func:`railviz.dashboard.periodic.curve_job`), the
+    receptances in another (:func:`railviz.dashboard.receptance.compute_receptance`).
 
     Nothing that waits for another job runs on a pool that job needs: the warm-up (which waits
     for its receptance and sweep jobs) is not on the run pool, and the ground analyses (which wait
