@@ -1,5 +1,5 @@
 """The served dashboard's side processes (railviz.dashboard.side): a receptance computed there is
-the one computed in a server thread, at the lower priority asked for."""
+the one computed in a server thread."""
 import dataclasses
 import os
 
@@ -26,7 +26,7 @@ def _same(a, b, path="data"):
         assert a == b or (a != a and b != b), (path, a, b)
 
 
-def test_a_receptance_in_its_side_process_is_the_servers_and_runs_niced(monkeypatch):
+def test_a_receptance_in_its_side_process_is_the_one_of_a_server_thread(monkeypatch):
     from threadpoolctl import threadpool_limits
 
     from railviz.dashboard import receptance, runtime
@@ -40,7 +40,7 @@ def test_a_receptance_in_its_side_process_is_the_servers_and_runs_niced(monkeypa
     try:
         there = receptance.compute_receptance(sc, "on-sleeper")
         assert receptance.RECEPTANCE_PROCESS.executor is not None               # it ran there
-        assert receptance.RECEPTANCE_PROCESS.run(os.nice, 0) == os.nice(0) + receptance.RECEPTANCE_PROCESS.nice
+        assert receptance.RECEPTANCE_PROCESS.run(os.getpid) != os.getpid()
     finally:
         receptance.RECEPTANCE_PROCESS.shutdown()
     _same(here, there)

@@ -25,9 +25,9 @@ from railviz.figures.receptance import ReceptanceFigure, ReceptanceFigureData
 from railviz.figures.sweep import SweepPrediction
 
 RECEPTANCES = JobRegistry(lambda: runtime.start().job_pool, size=16, live=False)
-# in a server the receptances are computed in a process of their own, at a lower priority
-# (railviz.dashboard.side: in a server thread they held the next slider step 0.15-0.4 s)
-RECEPTANCE_PROCESS = SideProcess("receptance", nice=10)
+# in a server the receptances are computed in a process of their own (railviz.dashboard.side: in
+# a server thread they held the next slider step 0.15-0.4 s)
+RECEPTANCE_PROCESS = SideProcess("receptance")
 EXCITATIONS = {"midspan": "midspan", "on-sleeper": "on a sleeper"}
 FRAMES = 36
 

@@ -7,7 +7,8 @@ calls then waits for a switch interval: measured with ``benchmarks/periodic_late
 receptance computed in a server thread after each slider step (its direct FRF, the modes) held the
 next step's browser change 0.15-0.4 s before the server read it (p95 of the slider-to-curve time
 0.38-0.44 s; 0.21 s with the receptance left out).  In a process of its own a job shares the cores,
-not the GIL; ``nice`` lowers its share of the cores too (the live periodic curve goes first).
+not the GIL.  (At nice 10 the curve came no sooner: p95 0.19 and 0.22 s against 0.22 and 0.22 s at
+the server's priority, alternated; and a lower priority starves the job behind any other process.)
 
 A :class:`SideProcess` is one worker process started on first use (a new one if it died), which
 ignores Ctrl-C (the server's) and dies with the server (:func:`railviz.analysis.runner._worker_init`).
@@ -25,26 +26,23 @@ class SideTimeout(RuntimeError):
     """A side process's job took longer than its limit (the process was ended)."""
 
 
-def _side_init(owner_pid: int, nice: int) -> None:
-    """In the side process: as a sweep's worker (:func:`railviz.analysis.runner._worker_init`), one
-    BLAS thread (as the server's threads: the same results as there), and ``nice``."""
+def _side_init(owner_pid: int) -> None:
+    """In the side process: as a sweep's worker (:func:`railviz.analysis.runner._worker_init`), and
+    one BLAS thread (as the server's threads: the same results as there)."""
     from threadpoolctl import threadpool_limits
 
     from railviz.analysis.runner import _worker_init
 
     _worker_init(owner_pid, None)
     threadpool_limits(limits=1, user_api="blas")
-    if nice:
-        os.nice(nice)
 
 
 class SideProcess:
     """One worker process for one kind of job: :meth:`run` ``fn(*args)`` there (``fn`` and its
-    arguments and result picklable), at most ``timeout_s`` [s] (None: no limit), at ``nice``
-    (0: the server's priority; 1-19 lower)."""
+    arguments and result picklable), at most ``timeout_s`` [s] (None: no limit)."""
 
-    def __init__(self, name: str, nice: int = 0, timeout_s: float | None = None):
-        self.name, self.nice, self.timeout_s = name, int(nice), timeout_s
+    def __init__(self, name: str, timeout_s: float | None = None):
+        self.name, self.timeout_s = name, timeout_s
         self.executor: ProcessPoolExecutor | None = None
         self._lock = threading.Lock()
 
@@ -52,7 +50,7 @@ class SideProcess:
         from railviz.analysis.runner import process_context
 
         return ProcessPoolExecutor(1, mp_context=process_context(), initializer=_side_init,
-                                   initargs=(os.getpid(), self.nice))
+                                   initargs=(os.getpid(),))
 
     def run(self, fn, *args, timeout_s: float | None = None):
         """``fn(*args)`` in the process; a dead process is replaced and the job run once more;
