@@ -252,3 +252,21 @@ def test_smoke_plot(smoke):
     run = smoke("plot")
     assert run.code == 0, run.err
     assert f"wrote {run.path}" in run.err and "Bokeh" in run.path.read_text()[:200_000]
+
+
+def test_the_sweep_bar_moves_with_the_runs_under_way(capsys):
+    """The CLI's bar takes progress.work (the runs under way counted by their steps done) and says
+    the runs done in whole runs."""
+    from railviz.cli.commands.sweep import _Bar
+
+    bar = _Bar("sweep aln668")
+    bar.bar.mininterval, bar.bar.miniters = 0.0, 0
+    bar(0, 10)
+    bar.work(0.5, 10)
+    err = capsys.readouterr().err.replace("\r", "\n")
+    assert "  5%|" in err and "0/10 runs done" in err
+    bar(1, 10)
+    bar.work(0.9, 10)                        # behind the rows done: the bar stays
+    bar.close()
+    err = capsys.readouterr().err.replace("\r", "\n")
+    assert " 10%|" in err and "1/10 runs done" in err and "  9%|" not in err

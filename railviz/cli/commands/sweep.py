@@ -38,18 +38,31 @@ def add_sweep_args(p, step: float = 5.0) -> None:
 
 
 class _Bar:
-    """tqdm progress bar on stderr fed by progress(done, total)."""
+    """tqdm progress bar on stderr fed by progress(done, total) and progress.work(done, total)
+    (:func:`railviz.analysis.runner.run_rows`: the runs under way counted by their steps done, so
+    that the bar moves before the longest runs end); it says how many are done in whole units."""
+
+    FORMAT = "{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}{postfix}"
 
     def __init__(self, desc, unit: str = "run"):
         from tqdm import tqdm
 
-        self.bar = tqdm(total=0, desc=desc, unit=unit, file=sys.stderr, leave=False, dynamic_ncols=True)
+        self.unit, self.done = unit, 0
+        self.bar = tqdm(total=0, desc=desc, unit=unit, file=sys.stderr, leave=False, dynamic_ncols=True,
+                        bar_format=self.FORMAT)
 
     def __call__(self, done, total):
+        self.done = int(done)
+        self._show(done, total)
+
+    def work(self, done, total):
+        self._show(done, total)
+
+    def _show(self, done, total):
         if self.bar.total != total:
             self.bar.total = total
-            self.bar.refresh()
-        self.bar.update(done - self.bar.n)
+        self.bar.set_postfix_str(f"{self.done}/{total} {self.unit}s done", refresh=False)
+        self.bar.update(max(0.0, float(done) - self.bar.n))       # printed at tqdm's own pace
 
     def warn(self, message, *_):
         """``warnings.showwarning``: one line on stderr above the bar."""
