@@ -246,3 +246,19 @@ def test_a_sweeps_work_share_comes_from_worker_processes():
     first_row = next(k for k, (kind, d) in enumerate(seen) if kind == "rows" and d > 0)
     assert any(kind == "work" and 0.0 < d < 1.0 for kind, d in seen[:first_row]), seen
     assert [d for kind, d in seen if kind == "work"][-1] == 2
+
+
+def test_a_progress_objects_work_that_is_not_a_method_is_left_alone(monkeypatch):
+    from railviz.engine import integrate
+
+    monkeypatch.setattr(integrate, "CHUNK_S", 0.002)
+
+    class Progress:
+        work = 3                               # a user's attribute of that name, not the method
+
+        def __call__(self, done, total):
+            pass
+
+    res = railviz.sweep("aln668", [150.0, 200.0], workers=1, progress=Progress(), cache=False, refine=False,
+                        smooth=True, **SHORT)
+    assert len(res.rows) == 2

@@ -467,6 +467,7 @@ class _WorkShare:
     the rows done once they all are."""
 
     def __init__(self, tasks, todo, fn, done: int, total: int):
+        fn = fn if callable(fn) else None        # a progress object's ``work`` that is not a method: no reports
         self.fn, self.wanted = fn, fn is not None
         self.base, self.total, self.n = done, total, len(todo)
         steps = dict(zip(todo, _steps(tasks, todo))) if todo else {}
