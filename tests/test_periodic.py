@@ -403,7 +403,7 @@ def _direct_steady_state(model, speed, ground=None):
     rows, cols = np.divmod(np.arange(n_r * n_r), n_r)
     Z = np.conj(bloch_inverse_conj(cell, N, theta, omega, k_s, rows, cols)).reshape(n_r, n_r, -1)
     g = np.fft.irfft(np.conj(Z), n, axis=-1)                     # g[a, b, eta]
-    co = _collocation(model, N, M)
+    co = _collocation(model, N, M).points
     pos, dof, wgt = co.pos, co.dof, co.wgt
     k = (pos[:, None, :, None] - pos[None, :, None, :]) % n
     R = np.einsum("id,je,ijde->ij", wgt, wgt, g[dof[:, None, :, None], dof[None, :, None, :], k])

@@ -168,8 +168,6 @@ def _fresh(name: str, shape: tuple, dtype=float) -> np.ndarray:
     return np.empty(shape, dtype)
 
 
-
-
 class PeriodicError(UserError):
     """A scenario or request the periodic steady state cannot represent."""
 
@@ -615,14 +613,8 @@ def _vehicle_arrays(model: PeriodicModel) -> VehicleArrays:
 class _Collocation(NamedTuple):
     """What the collocation of :func:`steady_state_unlimited` needs of the grid (N, M) alone."""
 
-    pos: np.ndarray           # (n_pts, 4) int64 lattice coordinates (mod N M) of each point's rail DOFs
-    dof: np.ndarray           # (n_pts, 4) int64 their bay DOFs
-    wgt: np.ndarray           # (n_pts, 4) their shape weights
-    cloc: np.ndarray          # (n_pts,) the rail's local compliance [m/N]
-    diagonal: np.ndarray      # (n_pts,) cloc + 1 / k_H [m/N]
-    tau: np.ndarray           # (N M,) V t [m] of the sleeper's history, sorted
-    order: np.ndarray         # (N M,) the lattice offsets eta in that order
-    points: CollocationPoints  # the same as the steady state's kernel reads them
+    points: CollocationPoints  # the points' lattice coordinates (mod N M), DOFs, weights, compliances
+    tau: np.ndarray           # (N M,) V t [m] of the sleeper's history in time order (points.order)
 
 
 def _collocation(model: PeriodicModel, N: int, M: int) -> _Collocation:
@@ -648,8 +640,8 @@ def _collocation(model: PeriodicModel, N: int, M: int) -> _Collocation:
     order = np.roll(np.arange(n), -int(np.argmin(tau)))      # tau wraps once: a rotation sorts it
     back = (-np.arange(n)) % n
     diagonal = cloc + np.repeat(1.0 / model.hertz, M)
-    got = _Collocation(pos, dof, wgt, cloc, diagonal, tau[order], back[order],
-                       CollocationPoints(pos, dof, wgt, cloc, diagonal, np.ascontiguousarray(back[order], np.int64)))
+    got = _Collocation(CollocationPoints(pos, dof, wgt, cloc, diagonal, np.ascontiguousarray(back[order], np.int64)),
+                       tau[order])
     model.grids[(N, M)] = got
     return got
 
