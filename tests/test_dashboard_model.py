@@ -672,6 +672,50 @@ def test_a_served_pages_early_run_reaches_the_page_once(shared_receptances, no_g
             curves.close(ticks, PeriodicCurve(rows))
 
 
+def test_a_run_that_ends_while_the_browser_renders_the_page_still_reaches_it(no_ground_response, monkeypatch):
+    """The browser pulls the document when its websocket opens and says the page is ready (Panel's
+    document_ready) once it has rendered it: seconds on a loaded machine.  A run that ends in between
+    must reach the page: its changes are dispatched to the connection, not collected by a document
+    hold that Panel drops when it is released before document_ready (runtime.session_hold; found by
+    opening pages two at a time beside two busy processes: 1 page in about 30 kept its spinner and
+    never got its numbers)."""
+    pytest.importorskip("panel")
+    import time
+
+    from conftest import next_tick, served_document
+
+    from railviz.dashboard.app import Dashboard
+
+    inputs = SessionModel(speed_kmh=FAST, smooth=True).inputs()
+    result = SessionModel.compute(inputs)
+    release = threading.Event()
+
+    def compute(cls, got):                    # the page's run, ending when the test says
+        release.wait(30)
+        return result
+    monkeypatch.setattr(SessionModel, "cached", classmethod(lambda cls, i: None))
+    monkeypatch.setattr(SessionModel, "in_flight", classmethod(lambda cls, i: None))
+    monkeypatch.setattr(SessionModel, "compute", classmethod(compute))
+    with served_document() as (doc, ticks):
+        d = Dashboard(model=SessionModel(speed_kmh=FAST, smooth=True))
+        assert d.passage.delta.value == "—"
+        # the browser has pulled the document: from now on only what is dispatched reaches it
+        root = d.passage.delta.get_root(doc)
+        doc.add_root(root)
+        sent = []
+        doc.on_change(sent.append)
+        release.set()                         # the run ends before the page says it is ready
+        deadline = time.monotonic() + 30
+        while not ticks and time.monotonic() < deadline:
+            time.sleep(0.01)
+        while next_tick(ticks):
+            pass
+        shown = d.passage.delta.value
+        assert shown != "—" and d.model.result is result
+        texts = [str(getattr(e, "new", "")) for e in sent if getattr(e, "model", None) is root]
+        assert any(shown in t for t in texts), (shown, [type(e).__name__ for e in sent])
+
+
 def test_a_served_pages_periodic_vc_gets_its_receptance_prediction(model, monkeypatch):
     """The live curve is shown before the other views react (runtime.AfterCurve), the receptance's
     request among them: the periodic V_c line asks for the shared midspan receptance itself and

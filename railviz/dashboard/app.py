@@ -51,6 +51,7 @@ from railviz.dashboard.runtime import (
     in_server,
     notify,
     on_session,
+    session_hold,
     watch_after_curve,
 )
 from railviz.dashboard.safe import esc
@@ -581,7 +582,7 @@ class Dashboard(pn.viewable.Viewer):
         return getattr(ctx, "id", None) or f"{id(self):x}"
 
     def _finished(self, inputs, outcome):
-        with hold(self._doc):               # the changes go to the browser as one message
+        with session_hold(self._doc):       # the changes go to the browser as one message
             self._show_outcome(inputs, outcome)
 
     def _show_outcome(self, inputs, outcome):

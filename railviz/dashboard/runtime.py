@@ -187,6 +187,25 @@ def _served(doc) -> bool:
     return doc is not None and doc.session_context is not None
 
 
+def session_hold(doc=None, freeze: bool = False):
+    """Panel's ``hold(doc)`` (the changes within go to the browser as one message) once the session's
+    client has said its page is ready; before that, no hold (a context that does nothing).
+
+    Why: Panel 1.9 drops the property changes a hold collected if it is released before the client's
+    ``document_ready`` event, on the grounds that the document is serialized in full when the session
+    connects.  But the client pulls the document as soon as its websocket opens, and says it is ready
+    only once it has rendered the page: seconds on a loaded machine.  A change made in between (the
+    page's run finishing while the browser renders it) reached neither the pulled document nor the
+    page, and its numbers never came, the spinner turning for good (1 page in about 30 with two pages
+    opened at a time beside two busy processes).  Without a hold, Bokeh sends such a change to the
+    connection at once, or the pull still to come includes it.  For code on the session's thread
+    (the event loop, with the document's lock), as :func:`on_session`'s callbacks."""
+    doc = doc or pn.state.curdoc
+    if _served(doc) and not pn.state._connected.get(doc):
+        return nullcontext()
+    return hold(doc, freeze=freeze)
+
+
 def on_session(callback, then=None):
     """Wrap ``callback(*args)`` so that calling it from a worker thread runs it on this session's
     document (with its lock); if the session has gone, the call is dropped.  ``then()``, if given,
@@ -201,7 +220,7 @@ def on_session(callback, then=None):
             # held: the callback's changes go to the browser as one message
             t0 = time.perf_counter()
             with set_curdoc(doc):
-                with hold(doc):
+                with session_hold(doc):
                     try:
                         callback(*args)
                     except Exception as exc:  # noqa: BLE001 - never kill the session's loop
