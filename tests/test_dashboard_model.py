@@ -677,8 +677,8 @@ def test_a_run_that_ends_while_the_browser_renders_the_page_still_reaches_it(no_
     document_ready) once it has rendered it: seconds on a loaded machine.  A run that ends in between
     must reach the page: its changes are dispatched to the connection, not collected by a document
     hold that Panel drops when it is released before document_ready (runtime.session_hold; found by
-    opening pages two at a time beside two busy processes: 1 page in about 30 kept its spinner and
-    never got its numbers)."""
+    opening pages two at a time beside two busy processes: 1 of 80 kept its spinner and never got
+    its numbers)."""
     pytest.importorskip("panel")
     import time
 

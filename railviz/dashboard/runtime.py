@@ -196,8 +196,8 @@ def session_hold(doc=None, freeze: bool = False):
     connects.  But the client pulls the document as soon as its websocket opens, and says it is ready
     only once it has rendered the page: seconds on a loaded machine.  A change made in between (the
     page's run finishing while the browser renders it) reached neither the pulled document nor the
-    page, and its numbers never came, the spinner turning for good (1 page in about 30 with two pages
-    opened at a time beside two busy processes).  Without a hold, Bokeh sends such a change to the
+    page, and its numbers never came, the spinner turning for good (1 of 80 pages opened two at a time
+    beside two busy processes).  Without a hold, Bokeh sends such a change to the
     connection at once, or the pull still to come includes it.  For code on the session's thread
     (the event loop, with the document's lock), as :func:`on_session`'s callbacks."""
     doc = doc or pn.state.curdoc
