@@ -1,6 +1,7 @@
 """The dashboard's session model and views, without a server (model-level tests)."""
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -672,6 +673,41 @@ def test_a_served_pages_early_run_reaches_the_page_once(shared_receptances, no_g
             curves.close(ticks, PeriodicCurve(rows))
 
 
+@contextlib.contextmanager
+def _page_whose_run_waits(monkeypatch):
+    """A served page (conftest.served_document) whose run ends when the test sets the event it yields
+    with it: ``(dashboard, doc, ticks, release)``; then :func:`_run_has_ended` waits for its delivery."""
+    from conftest import served_document
+
+    from railviz.dashboard.app import Dashboard
+
+    result = SessionModel.compute(SessionModel(speed_kmh=FAST, smooth=True).inputs())
+    release = threading.Event()
+
+    def compute(cls, got):
+        release.wait(30)
+        return result
+    monkeypatch.setattr(SessionModel, "cached", classmethod(lambda cls, i: None))
+    monkeypatch.setattr(SessionModel, "in_flight", classmethod(lambda cls, i: None))
+    monkeypatch.setattr(SessionModel, "compute", classmethod(compute))
+    with served_document() as (doc, ticks):
+        d = Dashboard(model=SessionModel(speed_kmh=FAST, smooth=True))
+        assert d.passage.delta.value == "—" and d.model.running
+        yield d, doc, ticks, release
+
+
+def _run_has_ended(release, ticks) -> None:
+    """End the run of :func:`_page_whose_run_waits` and wait until its result is on the session's
+    next turn of the event loop."""
+    import time
+
+    release.set()
+    deadline = time.monotonic() + 30
+    while not ticks and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert ticks, "the run's result never came"
+
+
 def test_a_run_that_ends_while_the_browser_renders_the_page_still_reaches_it(no_ground_response, monkeypatch):
     """The browser pulls the document when its websocket opens and says the page is ready (Panel's
     document_ready) once it has rendered it: seconds on a loaded machine.  A run that ends in between
@@ -680,40 +716,37 @@ def test_a_run_that_ends_while_the_browser_renders_the_page_still_reaches_it(no_
     opening pages two at a time beside two busy processes: 1 of 80 kept its spinner and never got
     its numbers)."""
     pytest.importorskip("panel")
-    import time
+    from conftest import next_tick
 
-    from conftest import next_tick, served_document
-
-    from railviz.dashboard.app import Dashboard
-
-    inputs = SessionModel(speed_kmh=FAST, smooth=True).inputs()
-    result = SessionModel.compute(inputs)
-    release = threading.Event()
-
-    def compute(cls, got):                    # the page's run, ending when the test says
-        release.wait(30)
-        return result
-    monkeypatch.setattr(SessionModel, "cached", classmethod(lambda cls, i: None))
-    monkeypatch.setattr(SessionModel, "in_flight", classmethod(lambda cls, i: None))
-    monkeypatch.setattr(SessionModel, "compute", classmethod(compute))
-    with served_document() as (doc, ticks):
-        d = Dashboard(model=SessionModel(speed_kmh=FAST, smooth=True))
-        assert d.passage.delta.value == "—"
+    with _page_whose_run_waits(monkeypatch) as (d, doc, ticks, release):
         # the browser has pulled the document: from now on only what is dispatched reaches it
         root = d.passage.delta.get_root(doc)
         doc.add_root(root)
         sent = []
         doc.on_change(sent.append)
-        release.set()                         # the run ends before the page says it is ready
-        deadline = time.monotonic() + 30
-        while not ticks and time.monotonic() < deadline:
-            time.sleep(0.01)
+        _run_has_ended(release, ticks)          # before the page says it is ready
         while next_tick(ticks):
             pass
         shown = d.passage.delta.value
-        assert shown != "—" and d.model.result is result
+        assert shown != "—" and not d.model.running
         texts = [str(getattr(e, "new", "")) for e in sent if getattr(e, "model", None) is root]
         assert any(shown in t for t in texts), (shown, [type(e).__name__ for e in sent])
+
+
+def test_the_spinner_asked_for_just_before_the_run_is_shown_stays_hidden(no_ground_response, monkeypatch):
+    """The spinner's timer found the run still awaited and asked for the spinner on the session's
+    next turn, but the run's result was on that turn first: the spinner is not shown beside the
+    numbers (it was, for good)."""
+    pytest.importorskip("panel")
+    from conftest import next_tick
+
+    with _page_whose_run_waits(monkeypatch) as (d, _doc, ticks, release):
+        token = d._spin_token
+        _run_has_ended(release, ticks)          # the result's turn is due ...
+        d._spin_later(token)                    # ... when the timer (its thread) checks: still awaited
+        while next_tick(ticks):
+            pass
+        assert d.passage.delta.value != "—" and not d._spinning
 
 
 def test_a_served_pages_periodic_vc_gets_its_receptance_prediction(model, monkeypatch):

@@ -336,7 +336,7 @@ class Dashboard(pn.viewable.Viewer):
                                             sizing_mode="stretch_width")
         self._runner = LatestRunner(runtime.start().pool, SessionModel.compute, on_session(self._finished))
         self._spin_token, self._spinning = None, False
-        self._spin = on_session(self._set_spinner)
+        self._spin = on_session(self._spin_if_waiting)
         self._wanted_search = url_query(m)
         # the URL first (of the views' watchers; the live curve's request before them)
         watch_after_curve(m, self._settings_changed, list(SessionModel.SETTINGS))
@@ -563,8 +563,15 @@ class Dashboard(pn.viewable.Viewer):
         self.long_note.visible = self.cancel_button.visible = False
 
     def _spin_later(self, token):
+        """(The spinner's timer thread.)  Show the spinner on the session's thread, if the run is
+        still awaited there: checked here only, a run shown between this check and the spinner's
+        turn of the event loop left the spinner on beside its numbers."""
         if token is self._spin_token and self.model.running:
-            self._spin(True)
+            self._spin(token)
+
+    def _spin_if_waiting(self, token):
+        if token is self._spin_token and self.model.running:
+            self._set_spinner(True)
 
     def _set_spinner(self, flag: bool):
         if flag != self._spinning and self.passage is not None:
