@@ -201,7 +201,8 @@ def session_hold(doc=None, freeze: bool = False):
     connection at once, or the pull still to come includes it.  For code on the session's thread
     (the event loop, with the document's lock), as :func:`on_session`'s callbacks."""
     doc = doc or pn.state.curdoc
-    if _served(doc) and not pn.state._connected.get(doc):
+    connected = getattr(pn.state, "_connected", None)      # (a Panel without it has no such drop)
+    if connected is not None and _served(doc) and not connected.get(doc):
         return nullcontext()
     return hold(doc, freeze=freeze)
 
