@@ -468,7 +468,7 @@ class _WorkShare:
 
     def __init__(self, tasks, todo, fn, done: int, total: int):
         fn = fn if callable(fn) else None        # a progress object's ``work`` that is not a method: no reports
-        self.fn, self.wanted = fn, fn is not None
+        self.fn = fn
         self.base, self.total, self.n = done, total, len(todo)
         steps = dict(zip(todo, _steps(tasks, todo))) if todo else {}
         whole = sum(steps.values()) or 1
@@ -477,6 +477,11 @@ class _WorkShare:
         self.ended_rows: set = set()
         self.under_way: dict = {}          # task index -> fraction of its steps done
         self.shown = float(done)
+
+    @property
+    def wanted(self) -> bool:
+        """Whether anyone takes the reports (a callable ``work``)."""
+        return self.fn is not None
 
     def ended(self, i) -> None:
         if i not in self.ended_rows:

@@ -563,11 +563,10 @@ class Dashboard(pn.viewable.Viewer):
         self.long_note.visible = self.cancel_button.visible = False
 
     def _spin_later(self, token):
-        """(The spinner's timer thread.)  Show the spinner on the session's thread, if the run is
-        still awaited there: checked here only, a run shown between this check and the spinner's
-        turn of the event loop left the spinner on beside its numbers."""
-        if token is self._spin_token and self.model.running:
-            self._spin(token)
+        """(The spinner's timer thread.)  Ask for the spinner on the session's thread, which shows it
+        if the run is still awaited there: checked in this thread, a run shown between the check and
+        the spinner's turn of the event loop left the spinner on beside its numbers."""
+        self._spin(token)
 
     def _spin_if_waiting(self, token):
         if token is self._spin_token and self.model.running:

@@ -48,7 +48,11 @@ class Job:
         self.work_done = 0.0     # rows done, counting the runs under way by their steps (a float)
         self._fraction = 0.0
         self.future: Future | None = None
-        self.reporter = _Reporter(self)
+
+    def __call__(self, done: int, total: int) -> None:
+        """A job is its ``fn``'s ``progress``: ``progress(done, total)`` is :meth:`progress`,
+        ``progress.work(done, total)`` :meth:`work`."""
+        self.progress(done, total)
 
     def progress(self, done: int, total: int) -> None:
         """Record progress; the fraction shown never goes back (a sweep adds refinement runs to
@@ -233,20 +237,6 @@ def _timer(delay: float, fn) -> threading.Timer:
 LIVE = LiveFirst()
 
 
-class _Reporter:
-    """What a job's ``fn`` is given as ``progress``: ``progress(done, total)`` (:meth:`Job.progress`)
-    and ``progress.work(done, total)`` (:meth:`Job.work`)."""
-
-    def __init__(self, job: Job):
-        self._job = job
-
-    def __call__(self, done, total) -> None:
-        self._job.progress(done, total)
-
-    def work(self, done, total) -> None:
-        self._job.work(done, total)
-
-
 class JobRegistry:
     """Key -> Job; :meth:`get_or_start` starts a job only if none exists for the key.
 
@@ -283,7 +273,7 @@ class JobRegistry:
                 return job
             job = Job(key, yields=self._yields)
             # submitted before the job is visible: another thread never sees a job without a future
-            job.future = self._submit(fn, job.reporter)
+            job.future = self._submit(fn, job)
             (self._pinned if pin else self._jobs)[key] = job
         job.future.add_done_callback(lambda f, k=key: self._drop_failed(k, f))
         return job
