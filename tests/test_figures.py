@@ -72,8 +72,8 @@ def test_dashboard_sweep_view_holds_the_sweep_figure():
 
     view = CriticalSpeedView(model=SessionModel(sweep_range=(400, 450)))    # no sweep of these settings
     assert isinstance(view.figure, SweepFigure)
-    def panes():
-        return [o.object for o in view.__panel__().select(lambda o: type(o).__name__ == "Bokeh")]
+    def panes():        # the sweep's plots (the view also holds the V_c map's, drawn once a map is cached)
+        return [o.object for o in view.plots.select(lambda o: type(o).__name__ == "Bokeh")]
     # no empty frames before a sweep: none, or the figures with the periodic curve drawn on them (alone the
     # curve is drawn before the view watches it, so none; in CI, after other tests in the same worker, a
     # redraw of the curve once put the figures up with it, and this assertion, then `== []`, failed)
