@@ -14,6 +14,7 @@ from railviz.periodic.solve import (
     LIVE,
     UPSAMPLE,
     PeriodicError,
+    grid_sizes,
     moving_force_steady,
     periodic_model,
     steady_state,
@@ -207,7 +208,7 @@ def test_slow_vehicle_deflects_the_sleeper_as_the_dense_static_solve():
     x_s = 0.5 * (L - (n_s - 1) * ls) + ls * (n_s // 2)
     offsets = m.wheel_q0 * ls
     peak = s.sleeper_deflection.max()
-    for t in np.linspace(-0.9 * m.train_length, 0.3 * m.train_length, 9) / s.speed:
+    for t in np.linspace(-0.9 * m.train_length, 0.25 * m.train_length, 9) / s.speed:   # within the passage window
         loads = [(x_s + s.speed * t + o, P) for o, P in zip(offsets, m.static_load)]
         w_sleeper = dense_track_solve(SC.track, L, 4, loads)[2][n_s // 2]
         assert abs(np.interp(t, s.sleeper_time, s.sleeper_deflection) - w_sleeper) < 2e-4 * peak
@@ -254,9 +255,9 @@ def test_smeared_support_matches_frybas_moving_load_on_a_winkler_beam(fraction):
 
 
 def test_grid_converges():
-    """The default grid (harmonics to F_MAX_HZ and at least MIN_SAMPLES instants; a ring 20 m longer
-    than the train) against one three times finer in time and twice as long a ring: z_sl within
-    0.1 %, delta_dyn within 0.5 % (the force has kinks where the wheel passes a rail node: the
+    """The default grid (harmonics to F_MAX_HZ and at least MIN_SAMPLES instants; a ring 10 m longer
+    than the train, lengthened where its far side is not at rest) against one three times finer in
+    time and twice as long a ring: z_sl within 0.1 %, delta_dyn within 0.5 % (the force has kinks where the wheel passes a rail node: the
     Timoshenko interpolation's slope jumps there, in the time-domain model too, so its maximum
     converges as 1 / M); 161 instants bring delta_dyn within 0.1 %.  FAST and LIVE: z_sl 0.3 %, delta_dyn 1 %."""
     for name in ("aln668", "manchester1"):
@@ -271,6 +272,25 @@ def test_grid_converges():
             for grid in (FAST, LIVE):
                 f = steady_state(periodic_model(name, **grid), v / 3.6)
                 assert abs(f.z_sl / r.z_sl - 1) < 3e-3 and abs(f.delta_dyn / r.delta_dyn - 1) < 1e-2, (name, v)
+
+
+def test_the_ring_grows_until_a_lightly_damped_tracks_waves_have_died_out():
+    """A track with a tenth of the paper's damping carries its waves beyond the default ring (10 m
+    longer than the train): at 450 km/h that ring is 2 % off, and the default grid, which doubles the
+    ring until the sleeper at the ends of its passage window is at rest, is within 0.1 % (z_sl) and
+    0.5 % (delta_dyn) of a ring of 401 bays (260 m)."""
+    low = {f"track.{k}": 0.1 * SC.track[k]
+           for k in ("pad_damping", "ballast_damping", "subgrade_damping", "ballast_shear_damping")}
+    m = periodic_model(SC.with_overrides(low))
+    v = 450.0 / 3.6
+    N0, _ = grid_sizes(m, v)
+    s = steady_state(m, v)
+    ref = steady_state(m, v, n_bays=401, n_samples=s.n_samples)
+    short = steady_state(m, v, n_bays=N0, n_samples=s.n_samples)
+    assert s.n_bays > 2 * N0 and abs(short.z_sl / ref.z_sl - 1) > 0.01
+    assert abs(s.z_sl / ref.z_sl - 1) < 1e-3 and abs(s.delta_dyn / ref.delta_dyn - 1) < 5e-3
+    # the paper's damping: the default ring, not lengthened
+    assert steady_state(periodic_model(SC), v).n_bays == grid_sizes(periodic_model(SC), v)[0]
 
 
 SPOT_SPEEDS = (40.0, 100.0, 350.0, 450.0)

@@ -21,7 +21,8 @@ through the bay's variation of the receptance under a moving wheel (Hill's metho
 per wheel, the vehicle entering through its wheel receptance at the harmonics p omega_0 and the
 wheels' mean forces fixed by the vehicle's statics.  No time stepping, no start transient, no
 line ends.  The grid sizes are chosen from two physical lengths (:func:`grid_sizes`): the
-harmonics up to ``f_max`` [Hz] and a ring ``ring_margin`` [m] longer than the train.
+harmonics up to ``f_max`` [Hz] and a ring ``ring_margin`` [m] longer than the train, doubled until
+the sleeper on the ring's far side is at rest (:data:`RING_REST`).
 
 **One kernel call a speed** (:func:`railviz_kernels.periodic_state.steady_state_kernel`): the
 lattice's kernel, the Hill matrix, the vehicle's circulant, the dense solve, the sleeper's history and
@@ -72,7 +73,11 @@ F_MAX_HZ = 300.0         # harmonics of the sleeper-passing frequency up to this
 MIN_SAMPLES = 41         # ... and at least this many collocation instants per period (45: the
 #                          same at every speed of 40-450 km/h: at 40-75 km/h z_sl and delta_dyn
 #                          within 0.09 % of 301 instants, as with the 49-91 instants of 700 Hz)
-RING_MARGIN_M = 20.0     # the ring is this much longer than the train [m]
+RING_MARGIN_M = 10.0     # the ring is at least this much longer than the train [m] ...
+RING_REST = 1e-2         # ... and longer still (doubled, :func:`steady_state_unlimited`) until the sleeper at
+#                          the ends of its passage window has come to rest within this fraction of its largest
+#                          deflection (a lightly damped track carries its waves further than 10 m)
+MAX_RING_BAYS = 1200     # the longest ring the doubling goes to [bays]
 MAX_POINTS = 1500        # wheels x instants: the dense system is bounded (~0.3 s at most)
 WHEEL = 2                # Annex A's wheel 3 (0-based), the delta_dyn wheel
 UPSAMPLE = 8             # trigonometric interpolation of the forces for their extremes
@@ -244,7 +249,8 @@ def periodic_model(scenario, f_max: float = F_MAX_HZ, ring_margin: float = RING_
 def grid_sizes(model: PeriodicModel, speed: float, max_samples: int | None = None) -> tuple[int, int]:
     """(N bays of the ring, M instants per period), both odd: M resolves the harmonics up to
     ``f_max`` and keeps the lattice's edge clear of the rail's lightly damped modes
-    (:func:`clear_samples`), N L exceeds the train by ``ring_margin``."""
+    (:func:`clear_samples`), N L exceeds the train by ``ring_margin`` (the first ring tried:
+    :func:`steady_state` doubles it where the track's waves reach round it, :data:`RING_REST`)."""
     f0 = speed / model.cell.bay
     M = _smooth_odd(max(model.min_samples, 2 * math.ceil(model.f_max / f0) + 1))
     N = _smooth_odd(math.ceil((model.train_length + model.ring_margin) / model.cell.bay))
@@ -568,6 +574,24 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
     if N * cell.bay < model.train_length + cell.bay:
         raise PeriodicError(f"n_bays = {N} is not allowed: the ring ({N * cell.bay:g} m) must be longer than the "
                             f"train ({model.train_length:g} m)")
+    state = _solve(model, speed, N, M, ground)
+    while n_bays is None and ground is None and _unrest(state) > RING_REST and 2 * N + 1 <= MAX_RING_BAYS:
+        N = _smooth_odd(2 * N + 1)         # the waves reach around the ring: lengthen it
+        state = _solve(model, speed, N, M, ground)
+    return state
+
+
+def _unrest(state: SteadyState) -> float:
+    """The sleeper's largest deflection over the first and last bay of its passage window (the ring's
+    far side, half the ring from the train's middle) relative to its largest: about 1e-3 on a ring 10
+    m longer than the train of the paper's tracks; larger where the track's waves reach round the ring."""
+    h, M = np.abs(state.sleeper_deflection), state.n_samples
+    return float(max(h[:M].max(), h[-M:].max()) / max(h.max(), 1e-300))
+
+
+def _solve(model: PeriodicModel, speed: float, N: int, M: int, ground) -> SteadyState:
+    """The steady state on the grid (N, M) (checked by :func:`steady_state_unlimited`)."""
+    cell, nw = model.cell, model.n_wheels
     bay = _bay_arrays(cell, N)
     co = _collocation(model, N, M)
     lw, sw = _workspace().kernel_arrays(bay, cell.n_rail, nw, N, M)
