@@ -312,48 +312,55 @@ def modal_support(X, n_classes, support, k_ref, rows, cols, out):
     n_out + m + t, p] = A_b^-1[rows[t], cols[t]] (t < n_out) and g_i at t = n_out + i (i < m):
     the modal sum of :func:`modal_gaps`' weights (one product per phase class; the points of a
     class contiguous, the work vectorised over them).  support (n,) complex [N/m], k_ref [N/m],
-    rows, cols (n_out,) int64, out (n_out, n) complex [m/N]."""
+    rows, cols (n_out,) int64, out (n_out, n) complex [m/N].  (:func:`modal_support_class` a
+    class at a time.)"""
+    for r in range(n_classes):
+        modal_support_class(X[r], r, n_classes, support, k_ref, rows, cols, out)
+
+
+@jit(inline=True)
+def modal_support_class(x, r, n_classes, support, k_ref, rows, cols, out):
+    """:func:`modal_support` for phase class r alone, x = X[r] (2 (n_out + m), n_p): its points
+    b = r + n_classes p of ``out``."""
     n_out = rows.shape[0]
-    m = X.shape[1] // 2 - n_out
+    m = x.shape[0] // 2 - n_out
     im = n_out + m
-    n_p = X.shape[2]
+    n_p = x.shape[1]
     n = support.shape[0]
     cr = np.empty(n_p)
     ci = np.empty(n_p)
     ur = np.empty((m, n_p))
     ui = np.empty((m, n_p))
-    for r in range(n_classes):
-        x = X[r]
-        n_r = (n - r + n_classes - 1) // n_classes        # the class's points
-        g0 = x[n_out]
-        # c = delta / (1 + delta g0)
+    n_r = (n - r + n_classes - 1) // n_classes        # the class's points
+    g0 = x[n_out]
+    # c = delta / (1 + delta g0)
+    for p in range(n_r):
+        s = support[r + n_classes * p]
+        dr = s.real - k_ref
+        di = s.imag
+        er = 1.0 + dr * g0[p]
+        ei = di * g0[p]
+        den = er * er + ei * ei
+        cr[p] = (dr * er + di * ei) / den
+        ci[p] = (di * er - dr * ei) / den
+    # u_i = c g_i
+    for i in range(m):
+        gr = x[n_out + i]
+        gi = x[im + n_out + i]
         for p in range(n_r):
-            s = support[r + n_classes * p]
-            dr = s.real - k_ref
-            di = s.imag
-            er = 1.0 + dr * g0[p]
-            ei = di * g0[p]
-            den = er * er + ei * ei
-            cr[p] = (dr * er + di * ei) / den
-            ci[p] = (di * er - dr * ei) / den
-        # u_i = c g_i
-        for i in range(m):
-            gr = x[n_out + i]
-            gi = x[im + n_out + i]
-            for p in range(n_r):
-                ur[i, p] = cr[p] * gr[p] - ci[p] * gi[p]
-                ui[i, p] = cr[p] * gi[p] + ci[p] * gr[p]
-        # A[i, j] - u_i conj(g_j), conjugated
-        for t in range(n_out):
-            ar = x[t]
-            ai = x[im + t]
-            hr = x[n_out + cols[t]]
-            hi = x[im + n_out + cols[t]]
-            vr = ur[rows[t]]
-            vi = ui[rows[t]]
-            for p in range(n_r):
-                out[t, r + n_classes * p] = complex(ar[p] - (vr[p] * hr[p] + vi[p] * hi[p]),
-                                                    -(ai[p] - (vi[p] * hr[p] - vr[p] * hi[p])))
+            ur[i, p] = cr[p] * gr[p] - ci[p] * gi[p]
+            ui[i, p] = cr[p] * gi[p] + ci[p] * gr[p]
+    # A[i, j] - u_i conj(g_j), conjugated
+    for t in range(n_out):
+        ar = x[t]
+        ai = x[im + t]
+        hr = x[n_out + cols[t]]
+        hi = x[im + n_out + cols[t]]
+        vr = ur[rows[t]]
+        vi = ui[rows[t]]
+        for p in range(n_r):
+            out[t, r + n_classes * p] = complex(ar[p] - (vr[p] * hr[p] + vi[p] * hi[p]),
+                                                -(ai[p] - (vi[p] * hr[p] - vr[p] * hi[p])))
 
 
 @jit

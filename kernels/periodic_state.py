@@ -30,7 +30,7 @@ from .periodic import (
     history_spectra,
     lattice_source,
     modal_gaps,
-    modal_support,
+    modal_support_class,
     support_chain,
     wheel_receptance,
 )
@@ -71,7 +71,7 @@ class LatticeWork(NamedTuple):
     t_b: np.ndarray          # (nh,) complex: the block's [-]
     gaps: np.ndarray         # (N, n_r, ceil(nh / N)) the modal weights [s^2/rad^2]
     near: np.ndarray         # (nh,) bool: points next to a rail mode (inverted directly)
-    X: np.ndarray            # (N, 2 (n_out + n_r), ceil(nh / N)) the modal sums
+    X: np.ndarray            # (2 (n_out + n_r), ceil(nh / N)) one phase class's modal sums
     ZcT: np.ndarray          # (n_out, nh) complex: conj(D^-1) at the kept entries [m/N]
     GT: np.ndarray           # (n_out, n + HILL_RUN): the kernel g on the lattice, its first HILL_RUN repeated [m/N]
 
@@ -123,9 +123,9 @@ def modal_inverse(K0, K1, M0, M1, k_ref, lam, P, rows, cols, n_classes, theta, o
     modal_support`), the few points next to a rail mode by direct inversion
     (:func:`kernels.periodic.bloch_inverse`).  gaps, near, X: workspace (:class:`LatticeWork`)."""
     modal_gaps(lam, omega, n_classes, gaps, near)
-    for r in range(n_classes):
-        np.dot(P[r], gaps[r], X[r])
-    modal_support(X, n_classes, k_s, k_ref, rows, cols, ZcT)
+    for r in range(n_classes):          # a class at a time: its modal sums X stay in the cache
+        np.dot(P[r], gaps[r], X)
+        modal_support_class(X, r, n_classes, k_s, k_ref, rows, cols, ZcT)
     n_near = 0
     for b in range(near.shape[0]):
         if near[b]:

@@ -454,7 +454,7 @@ def _lattice_work(bay: PeriodicBay, N: int, M: int, work) -> LatticeWork:
     n_p = -(-nh // N)
     return LatticeWork(work("theta", (nh,)), work("omega", (nh,)), work("k_s", (nh,), complex),
                        work("t_s", (nh,), complex), work("t_b", (nh,), complex), work("gaps", (N, n_k, n_p)),
-                       work("near", (nh,), bool), work("X", (N, bay.P.shape[1], n_p)),
+                       work("near", (nh,), bool), work("X", (bay.P.shape[1], n_p)),
                        work("ZcT", (n_out, nh), complex), work("GT", (n_out, N * M + HILL_RUN)))
 
 
@@ -493,7 +493,7 @@ def bloch_inverse_conj(cell: BlochCell, N: int, theta: np.ndarray, omega: np.nda
     modal_inverse(cell.K0, cell.K1, cell.M0, cell.M1, cell.reference_support, lam, P, rows, cols, N,
                   np.ascontiguousarray(theta, float), np.ascontiguousarray(omega, float),
                   np.ascontiguousarray(k_s, complex), work("gaps", (N, lam.shape[1], n_p)),
-                  work("near", (omega.size,), bool), work("X", (N, P.shape[1], n_p)), ZcT)
+                  work("near", (omega.size,), bool), work("X", (P.shape[1], n_p)), ZcT)
     return ZcT
 
 
