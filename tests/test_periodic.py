@@ -15,6 +15,7 @@ from railviz.periodic.solve import (
     UPSAMPLE,
     PeriodicError,
     grid_sizes,
+    meets_cut_on,
     moving_force_steady,
     periodic_model,
     steady_state,
@@ -291,6 +292,23 @@ def test_the_ring_grows_until_a_lightly_damped_tracks_waves_have_died_out():
     assert abs(s.z_sl / ref.z_sl - 1) < 1e-3 and abs(s.delta_dyn / ref.delta_dyn - 1) < 5e-3
     # the paper's damping: the default ring, not lengthened
     assert steady_state(periodic_model(SC), v).n_bays == grid_sizes(periodic_model(SC), v)[0]
+
+
+def test_the_ring_is_longer_where_a_harmonic_meets_the_rails_cut_on_mode():
+    """ALN668 at 359 km/h: harmonic 17 of the sleeper-passing frequency lies 0.4 % above the rail's
+    lightly damped 2597 Hz mode at Floquet phase 0, a resonance sharp in the phase.  The default
+    ring (45 bays) puts delta_dyn 0.6 % off a ring of 181; the default grid doubles the ring there
+    and is within 0.1 %, and leaves it alone 2 km/h lower, where no harmonic is that close."""
+    m = periodic_model(SC)
+    v = 359.0 / 3.6
+    N0, M0 = grid_sizes(m, v)
+    assert meets_cut_on(m.cell, v, M0) and not meets_cut_on(m.cell, 357.0 / 3.6, M0)
+    s = steady_state(m, v)
+    ref = steady_state(m, v, n_bays=181, n_samples=s.n_samples)
+    short = steady_state(m, v, n_bays=N0, n_samples=s.n_samples)
+    assert s.n_bays > 2 * N0 and abs(short.delta_dyn / ref.delta_dyn - 1) > 4e-3
+    assert abs(s.delta_dyn / ref.delta_dyn - 1) < 1e-3 and abs(s.z_sl / ref.z_sl - 1) < 1e-3
+    assert steady_state(m, 357.0 / 3.6).n_bays == N0
 
 
 SPOT_SPEEDS = (40.0, 100.0, 350.0, 450.0)

@@ -3,7 +3,10 @@ by ``railviz.sweep(..., method="periodic", refine=False)`` on the paper's 83 spe
 step 5) and on 411 speeds (step 1), after compile and after a first 83-speed curve (timed on its
 own: ``curve_83_first``); the time-domain sweep of the same 83 speeds in
 the same run (no cache, no refinement); and a 20 x 20 V_c map (:func:`railviz.vc_map`,
-pad x ballast stiffness, periodic, FAST grid).
+pad x ballast stiffness, periodic, FAST grid).  The 83-speed curve takes a tenth of a second, so
+one timing of it is at the mercy of the shared host's minute: it is timed REPEATS times just
+before the time-domain sweep and REPEATS times just after (``walls_s``), and its median
+(``wall_s``) is the one compared with the sweep.
 
 Figures: wall and CPU seconds of each, ms per speed, the time-domain / periodic ratio per speed,
 the critical speeds both ways, the map's steady states per point and seconds per point, and the
@@ -21,6 +24,7 @@ from railviz.analysis.vc_map import vc_map
 from railviz.bench.sweep import _cpu
 
 SCENARIO = "aln668"
+REPEATS = 3
 TARGETS = {"curve_83_s": 1.0, "curve_411_s": 2.0, "speedup_per_speed": 100.0, "map_20x20_s": 30.0}
 MAP_AXES = ("track.pad_stiffness=1e8:3e8:{n}", "track.ballast_stiffness=1e8:3e8:{n}")
 
@@ -40,23 +44,34 @@ def run(quick: bool = False) -> dict:
     _, wall, cpu, load = _timed(lambda: sweep(SCENARIO, paper_speeds(), method="periodic", refine=False))
     out["curve_83_first"] = {"wall_s": round(wall, 3), "cpu_s": round(cpu, 3), "load_before": load}
     walls = {}
-    for name, step in (("curve_83", 5.0), ("curve_411", 1.0)):
+    curve_83 = []
+
+    def periodic_curve(step=5.0):
         speeds = paper_speeds(step=step)
-        res, wall, cpu, load = _timed(lambda speeds=speeds: sweep(SCENARIO, speeds, method="periodic", refine=False))
-        walls[name] = wall
-        out[name] = {"n_speeds": len(speeds), "wall_s": round(wall, 3), "cpu_s": round(cpu, 3),
-                     "ms_per_speed": round(1e3 * wall / len(speeds), 2), "load_before": load,
-                     "critical_speed_kmh": res.critical_speed_kmh,
-                     "critical_speed_delta_kmh": res.critical_speed_delta_kmh}
+        res, wall, cpu, load = _timed(lambda: sweep(SCENARIO, speeds, method="periodic", refine=False))
+        return {"n_speeds": len(speeds), "wall_s": wall, "cpu_s": cpu, "load_before": load,
+                "critical_speed_kmh": res.critical_speed_kmh, "critical_speed_delta_kmh": res.critical_speed_delta_kmh}
+
+    curve_83 += [periodic_curve() for _ in range(REPEATS)]
     speeds = paper_speeds()[::4] if quick else paper_speeds()
-    res, wall, cpu, load = _timed(lambda: sweep(SCENARIO, speeds, cache=False, refine=False))
-    out["time_domain"] = {"n_speeds": len(speeds), "wall_s": round(wall, 2), "cpu_s": round(cpu, 2),
-                          "ms_per_speed": round(1e3 * wall / len(speeds), 1), "load_before": load,
+    res, td_wall, td_cpu, load = _timed(lambda: sweep(SCENARIO, speeds, cache=False, refine=False))
+    out["time_domain"] = {"n_speeds": len(speeds), "wall_s": round(td_wall, 2), "cpu_s": round(td_cpu, 2),
+                          "ms_per_speed": round(1e3 * td_wall / len(speeds), 1), "load_before": load,
                           "workers": res.workers, "pool": res.pool, "critical_speed_kmh": res.critical_speed_kmh,
                           "critical_speed_delta_kmh": res.critical_speed_delta_kmh}
+    curve_83 += [periodic_curve() for _ in range(REPEATS)]
+    mid = sorted(curve_83, key=lambda c: c["wall_s"])[len(curve_83) // 2]
+    walls["curve_83"] = mid["wall_s"]
+    out["curve_83"] = dict(mid, wall_s=round(mid["wall_s"], 3), cpu_s=round(mid["cpu_s"], 3),
+                           ms_per_speed=round(1e3 * mid["wall_s"] / mid["n_speeds"], 2),
+                           walls_s=[round(c["wall_s"], 3) for c in curve_83])
+    c411 = periodic_curve(1.0)
+    walls["curve_411"] = c411["wall_s"]
+    out["curve_411"] = dict(c411, wall_s=round(c411["wall_s"], 3), cpu_s=round(c411["cpu_s"], 3),
+                            ms_per_speed=round(1e3 * c411["wall_s"] / c411["n_speeds"], 2))
     per_speed_periodic = walls["curve_83"] / out["curve_83"]["n_speeds"]
-    out["speedup_per_speed"] = round(wall / len(speeds) / per_speed_periodic, 1)
-    out["speedup_per_speed_cpu"] = round((cpu / len(speeds)) / (out["curve_83"]["cpu_s"] / 83), 1)
+    out["speedup_per_speed"] = round(td_wall / len(speeds) / per_speed_periodic, 1)
+    out["speedup_per_speed_cpu"] = round((td_cpu / len(speeds)) / (mid["cpu_s"] / mid["n_speeds"]), 1)
     n = 5 if quick else 20
     m, wall, cpu, load = _timed(lambda: vc_map(SCENARIO, MAP_AXES[0].format(n=n), MAP_AXES[1].format(n=n)))
     s = m.summary()

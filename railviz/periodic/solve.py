@@ -78,6 +78,8 @@ RING_REST = 1e-2         # ... and longer still (doubled, :func:`steady_state_un
 #                          the ends of its passage window has come to rest within this fraction of its largest
 #                          deflection (a lightly damped track carries its waves further than 10 m)
 MAX_RING_BAYS = 1200     # the longest ring the doubling goes to [bays]
+CUT_ON = (0.999, 1.009)  # the ring doubled too where a whole harmonic is this close to a lightly damped phase-0
+#                          mode (:func:`meets_cut_on`)
 MAX_POINTS = 1500        # wheels x instants: the dense system is bounded (~0.3 s at most)
 WHEEL = 2                # Annex A's wheel 3 (0-based), the delta_dyn wheel
 UPSAMPLE = 8             # trigonometric interpolation of the forces for their extremes
@@ -574,11 +576,31 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
     if N * cell.bay < model.train_length + cell.bay:
         raise PeriodicError(f"n_bays = {N} is not allowed: the ring ({N * cell.bay:g} m) must be longer than the "
                             f"train ({model.train_length:g} m)")
+    if n_bays is None and ground is None and meets_cut_on(cell, speed, M):
+        N = _smooth_odd(2 * N + 1)
     state = _solve(model, speed, N, M, ground)
     while n_bays is None and ground is None and _unrest(state) > RING_REST and 2 * N + 1 <= MAX_RING_BAYS:
         N = _smooth_odd(2 * N + 1)         # the waves reach around the ring: lengthen it
         state = _solve(model, speed, N, M, ground)
     return state
+
+
+def meets_cut_on(cell: BlochCell, speed: float, M: int) -> bool:
+    """True where a whole harmonic p f_0 of the lattice (p < M / 2, f_0 = V / l_s) lies within
+    :data:`CUT_ON` times one of the rail's lightly damped modes at Floquet phase 0 (its cut-on modes,
+    2597 and 2652 Hz for the Table 1 rail: :meth:`BlochCell.edge_modes`).  There the dispersion is
+    flat and the mode lightly damped: its resonance is sharp in the Floquet phase, and the ring's
+    phases 2 pi / N apart resolve it only on a longer ring (ALN668 at 359 km/h, harmonic 17 0.4 %
+    above the 2597 Hz mode: delta_dyn 0.62 % off a ring of 181 bays with 45 bays, 0.13 % with 63,
+    0.00 % with 91; tests/test_periodic.py)."""
+    f0 = speed / cell.bay
+    lo, hi = CUT_ON
+    top = (M - 1) // 2
+    for mode in cell.edge_modes()[0].tolist():
+        p = math.ceil(lo * mode / f0)
+        if p <= top and p * f0 < hi * mode:
+            return True
+    return False
 
 
 def _unrest(state: SteadyState) -> float:
