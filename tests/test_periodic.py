@@ -294,6 +294,17 @@ def test_the_ring_grows_until_a_lightly_damped_tracks_waves_have_died_out():
     assert steady_state(periodic_model(SC), v).n_bays == grid_sizes(periodic_model(SC), v)[0]
 
 
+def test_window_ends_equals_numpys():
+    """kernels.periodic.window_ends against numpy, histories of either sign and all zero."""
+    from railviz_kernels.periodic import window_ends
+
+    rng = np.random.default_rng(3)
+    for h in (rng.normal(size=300), -np.abs(rng.normal(size=41)) * 1e-4, np.zeros(20)):
+        a = np.abs(h)
+        want = max(a[:7].max(), a[-7:].max()) / a.max() if a.max() > 0 else 0.0
+        assert window_ends(h, 7) == pytest.approx(want, rel=1e-15)
+
+
 def test_the_ring_is_longer_where_a_harmonic_meets_the_rails_cut_on_mode():
     """ALN668 at 359 km/h: harmonic 17 of the sleeper-passing frequency lies 0.4 % above the rail's
     lightly damped 2597 Hz mode at Floquet phase 0, a resonance sharp in the phase.  The default

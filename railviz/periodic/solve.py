@@ -55,7 +55,7 @@ from railviz.errors import UserError
 from railviz.model.bloch import BlochCell, bloch_cell
 from railviz.model.coupled import hertz_stiffness
 from railviz.model.vehicle import VehicleModel, assemble_train
-from railviz_kernels.periodic import HILL_RUN, contact_samples, hill_rail_matrix, lattice_source
+from railviz_kernels.periodic import HILL_RUN, contact_samples, hill_rail_matrix, lattice_source, window_ends
 from railviz_kernels.periodic_state import (
     CollocationPoints,
     LatticeWork,
@@ -607,8 +607,7 @@ def _unrest(state: SteadyState) -> float:
     """The sleeper's largest deflection over the first and last bay of its passage window (the ring's
     far side, half the ring from the train's middle) relative to its largest: about 1e-3 on a ring 10
     m longer than the train of the paper's tracks; larger where the track's waves reach round the ring."""
-    h, M = np.abs(state.sleeper_deflection), state.n_samples
-    return float(max(h[:M].max(), h[-M:].max()) / max(h.max(), 1e-300))
+    return window_ends(state.sleeper_deflection, state.n_samples)
 
 
 def _solve(model: PeriodicModel, speed: float, N: int, M: int, ground) -> SteadyState:
