@@ -257,10 +257,11 @@ def test_smeared_support_matches_frybas_moving_load_on_a_winkler_beam(fraction):
 
 def test_grid_converges():
     """The default grid (harmonics to F_MAX_HZ and at least MIN_SAMPLES instants; a ring 10 m longer
-    than the train, lengthened where its far side is not at rest) against one three times finer in
-    time and twice as long a ring: z_sl within 0.1 %, delta_dyn within 0.5 % (the force has kinks where the wheel passes a rail node: the
-    Timoshenko interpolation's slope jumps there, in the time-domain model too, so its maximum
-    converges as 1 / M); 161 instants bring delta_dyn within 0.1 %.  FAST and LIVE: z_sl 0.3 %, delta_dyn 1 %."""
+    than the train, lengthened at the rail's cut-on modes and where its far side is not at rest)
+    against one three times finer in time and twice as long a ring: z_sl within 0.1 %, delta_dyn
+    within 0.5 % (the force has kinks where the wheel passes a rail node: the Timoshenko
+    interpolation's slope jumps there, in the time-domain model too, so its maximum converges as
+    1 / M); 161 instants bring delta_dyn within 0.1 %.  FAST and LIVE: z_sl 0.3 %, delta_dyn 1 %."""
     for name in ("aln668", "manchester1"):
         m = periodic_model(name)
         for v in (60.0, 143.0, 248.0, 450.0):

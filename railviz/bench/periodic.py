@@ -2,7 +2,7 @@
 by ``railviz.sweep(..., method="periodic", refine=False)`` on the paper's 83 speeds (40..450 km/h
 step 5) and on 411 speeds (step 1), after compile and after a first 83-speed curve (timed on its
 own: ``curve_83_first``); the time-domain sweep of the same 83 speeds in
-the same run (no cache, no refinement); and a 20 x 20 V_c map (:func:`railviz.vc_map`,
+the same run (smooth rail, no cache, no refinement); and a 20 x 20 V_c map (:func:`railviz.vc_map`,
 pad x ballast stiffness, periodic, FAST grid).  The 83-speed curve takes a tenth of a second, so
 one timing of it is at the mercy of the shared host's minute: it is timed REPEATS times just
 before the time-domain sweep and REPEATS times just after (``walls_s``), and its median
@@ -54,7 +54,9 @@ def run(quick: bool = False) -> dict:
 
     curve_83 += [periodic_curve() for _ in range(REPEATS)]
     speeds = paper_speeds()[::4] if quick else paper_speeds()
-    res, td_wall, td_cpu, load = _timed(lambda: sweep(SCENARIO, speeds, cache=False, refine=False))
+    # smooth rail, as the periodic curve: the two curves and their V_c compare (the scenario's 5 mm
+    # corrugation changes what a run computes, not what it costs)
+    res, td_wall, td_cpu, load = _timed(lambda: sweep(SCENARIO, speeds, cache=False, refine=False, smooth=True))
     out["time_domain"] = {"n_speeds": len(speeds), "wall_s": round(td_wall, 2), "cpu_s": round(td_cpu, 2),
                           "ms_per_speed": round(1e3 * td_wall / len(speeds), 1), "load_before": load,
                           "workers": res.workers, "pool": res.pool, "critical_speed_kmh": res.critical_speed_kmh,
