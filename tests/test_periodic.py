@@ -306,6 +306,20 @@ def test_window_ends_equals_numpys():
         assert window_ends(h, 7) == pytest.approx(want, rel=1e-15)
 
 
+def test_the_ring_stops_growing_at_its_bounds_on_an_undamped_track_and_says_how_far_from_rest():
+    """No damping anywhere in the track: its waves never die out, the doubling stops at the bounds
+    (MAX_RING_BAYS bays, MAX_LATTICE points) with a finite result, and ``info["far_side"]`` says
+    the ring's far side is not at rest; on the paper's track it is."""
+    from railviz.periodic.solve import MAX_LATTICE, MAX_RING_BAYS, RING_REST
+
+    none = {f"track.{k}": 0.0 for k in ("pad_damping", "ballast_damping", "subgrade_damping", "ballast_shear_damping")}
+    s = steady_state(periodic_model(SC.with_overrides(none)), 300.0 / 3.6)
+    assert s.n_bays <= MAX_RING_BAYS and s.n_bays * s.n_samples <= MAX_LATTICE
+    assert s.n_bays > 4 * grid_sizes(periodic_model(SC), 300.0 / 3.6)[0]
+    assert s.info["far_side"] > RING_REST and np.isfinite(s.z_sl) and np.isfinite(s.delta_dyn)
+    assert steady_state(periodic_model(SC), 300.0 / 3.6).info["far_side"] < RING_REST
+
+
 def test_the_ring_is_longer_where_a_harmonic_meets_the_rails_cut_on_mode():
     """ALN668 at 359 km/h: harmonic 17 of the sleeper-passing frequency lies 0.4 % above the rail's
     lightly damped 2597 Hz mode at Floquet phase 0, a resonance sharp in the phase.  The default

@@ -77,7 +77,9 @@ RING_MARGIN_M = 10.0     # the ring is at least this much longer than the train 
 RING_REST = 1e-2         # ... and longer still (doubled, :func:`steady_state_unlimited`) until the sleeper at
 #                          the ends of its passage window has come to rest within this fraction of its largest
 #                          deflection (a lightly damped track carries its waves further than 10 m)
-MAX_RING_BAYS = 1200     # the longest ring the doubling goes to [bays]
+MAX_RING_BAYS = 1200     # the longest ring the doubling goes to [bays] ...
+MAX_LATTICE = 100_000    # ... and the most lattice points (N M) it goes to (about 1.2 kB each)
+KEEP_LATTICE = 20_000    # a thread's workspace keeps the arrays of lattices up to this many points
 CUT_ON = (0.999, 1.009)  # the ring doubled too where a whole harmonic is this close to a lightly damped phase-0
 #                          mode (:func:`meets_cut_on`)
 MAX_POINTS = 1500        # wheels x instants: the dense system is bounded (~0.3 s at most)
@@ -126,7 +128,10 @@ class Workspace:
         return got
 
     def kernel_arrays(self, bay: PeriodicBay, n_rail: int, nw: int, N: int, M: int):
-        """(:class:`LatticeWork`, :class:`SteadyWork`) for the grid (N, M), made once."""
+        """(:class:`LatticeWork`, :class:`SteadyWork`) for the grid (N, M), made once (made afresh and
+        not kept for a lattice of more than :data:`KEEP_LATTICE` points: a long ring's tens of MB)."""
+        if N * M > KEEP_LATTICE:
+            return _lattice_work(bay, N, M, _fresh), _steady_work(n_rail, nw, N, M, _fresh)
         key = ("kernel arrays", N, M, nw, bay.rows.size, n_rail)
         got = self.arrays.get(key)
         if got is None:
@@ -579,9 +584,11 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
     if n_bays is None and ground is None and meets_cut_on(cell, speed, M):
         N = _smooth_odd(2 * N + 1)
     state = _solve(model, speed, N, M, ground)
-    while n_bays is None and ground is None and _unrest(state) > RING_REST and 2 * N + 1 <= MAX_RING_BAYS:
+    while (n_bays is None and ground is None and _unrest(state) > RING_REST and 2 * N + 1 <= MAX_RING_BAYS
+           and (2 * N + 1) * M <= MAX_LATTICE):
         N = _smooth_odd(2 * N + 1)         # the waves reach around the ring: lengthen it
         state = _solve(model, speed, N, M, ground)
+    state.info["far_side"] = _unrest(state)      # RING_REST or less unless the doubling stopped at its bounds
     return state
 
 
