@@ -1,6 +1,7 @@
 """Periodic steady state against the time-domain runs (issue 21): scenario 1's critical-speed curve
 by ``railviz.sweep(..., method="periodic", refine=False)`` on the paper's 83 speeds (40..450 km/h
-step 5) and on 411 speeds (step 1), after compile and after a first 83-speed curve (timed on its
+step 5) and on 411 speeds (step 1), after compile (both methods' kernels compiled or loaded from
+Numba's cache before any timing) and after a first 83-speed curve (timed on its
 own: ``curve_83_first``); the time-domain sweep of the same 83 speeds in
 the same run (smooth rail, no cache, no refinement); and a 20 x 20 V_c map (:func:`railviz.vc_map`,
 pad x ballast stiffness, periodic, FAST grid).  The 83-speed curve takes a tenth of a second, so
@@ -39,6 +40,7 @@ def _timed(fn):
 def run(quick: bool = False) -> dict:
     out = {"scenario": SCENARIO, "targets": TARGETS}
     sweep(SCENARIO, [240.0, 250.0, 260.0], method="periodic", refine=False)          # compile / cache load
+    sweep(SCENARIO, [440.0, 450.0], cache=False, refine=False, smooth=True)         # the same for the time domain
     # the first 83-speed curve of the process: its grids' collocation points and the threads' workspaces
     # are made then (kept for later curves); timed on its own, the curves below are the ones after it
     _, wall, cpu, load = _timed(lambda: sweep(SCENARIO, paper_speeds(), method="periodic", refine=False))
