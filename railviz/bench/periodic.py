@@ -40,7 +40,6 @@ def _timed(fn):
 def run(quick: bool = False) -> dict:
     out = {"scenario": SCENARIO, "targets": TARGETS}
     sweep(SCENARIO, [240.0, 250.0, 260.0], method="periodic", refine=False)          # compile / cache load
-    sweep(SCENARIO, [440.0, 450.0], cache=False, refine=False, smooth=True)         # the same for the time domain
     # the first 83-speed curve of the process: its grids' collocation points and the threads' workspaces
     # are made then (kept for later curves); timed on its own, the curves below are the ones after it
     _, wall, cpu, load = _timed(lambda: sweep(SCENARIO, paper_speeds(), method="periodic", refine=False))
@@ -56,6 +55,9 @@ def run(quick: bool = False) -> dict:
 
     curve_83 += [periodic_curve() for _ in range(REPEATS)]
     speeds = paper_speeds()[::4] if quick else paper_speeds()
+    # the batch kernel's lane widths compiled or loaded first: a sweep of 2 speeds does not (the 83
+    # speeds, after it on a fresh cache: 31.9 s against 5.6 s the next time)
+    sweep(SCENARIO, speeds, cache=False, refine=False, smooth=True)
     # smooth rail, as the periodic curve: the two curves and their V_c compare (the scenario's 5 mm
     # corrugation changes what a run computes, not what it costs)
     res, td_wall, td_cpu, load = _timed(lambda: sweep(SCENARIO, speeds, cache=False, refine=False, smooth=True))
