@@ -323,8 +323,8 @@ def test_the_ring_stops_growing_at_its_bounds_on_an_undamped_track_and_says_how_
 def test_the_ring_is_longer_where_a_harmonic_meets_the_rails_cut_on_mode():
     """ALN668 at 359 km/h: harmonic 17 of the sleeper-passing frequency lies 0.4 % above the rail's
     lightly damped 2597 Hz mode at Floquet phase 0, a resonance sharp in the phase.  The default
-    ring (45 bays) puts delta_dyn 0.6 % off a ring of 181; the default grid doubles the ring there
-    and is within 0.1 %, and leaves it alone 2 km/h lower, where no harmonic is that close."""
+    ring (45 bays) puts delta_dyn 0.6 % off a ring of 181; the default grid makes the ring at least
+    60 m there and is within 0.1 %, and leaves it alone 2 km/h lower, where no harmonic is that close."""
     m = periodic_model(SC)
     v = 359.0 / 3.6
     N0, M0 = grid_sizes(m, v)

@@ -80,8 +80,8 @@ RING_REST = 1e-2         # ... and longer still (doubled, :func:`steady_state_un
 MAX_RING_BAYS = 1200     # the longest ring the doubling goes to [bays] ...
 MAX_LATTICE = 100_000    # ... and the most lattice points (N M) it goes to (about 1.2 kB each)
 KEEP_LATTICE = 20_000    # a thread's workspace keeps the arrays of lattices up to this many points
-CUT_ON = (0.999, 1.009)  # the ring doubled too where a whole harmonic is this close to a lightly damped phase-0
-#                          mode (:func:`meets_cut_on`)
+CUT_ON = (0.999, 1.009)  # the ring at least CUT_ON_RING_M long where a whole harmonic is this close to a lightly
+CUT_ON_RING_M = 60.0     # damped phase-0 mode (:func:`meets_cut_on`) [m]
 MAX_POINTS = 1500        # wheels x instants: the dense system is bounded (~0.3 s at most)
 WHEEL = 2                # Annex A's wheel 3 (0-based), the delta_dyn wheel
 UPSAMPLE = 8             # trigonometric interpolation of the forces for their extremes
@@ -582,7 +582,7 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
         raise PeriodicError(f"n_bays = {N} is not allowed: the ring ({N * cell.bay:g} m) must be longer than the "
                             f"train ({model.train_length:g} m)")
     if n_bays is None and ground is None and meets_cut_on(cell, speed, M):
-        N = _smooth_odd(2 * N + 1)
+        N = max(N, _smooth_odd(math.ceil(CUT_ON_RING_M / cell.bay)))     # its Floquet phases closer together
     state = _solve(model, speed, N, M, ground)
     while (n_bays is None and ground is None and _unrest(state) > RING_REST and 2 * N + 1 <= MAX_RING_BAYS
            and (2 * N + 1) * M <= MAX_LATTICE):
@@ -596,10 +596,11 @@ def meets_cut_on(cell: BlochCell, speed: float, M: int) -> bool:
     """True where a whole harmonic p f_0 of the lattice (p < M / 2, f_0 = V / l_s) lies within
     :data:`CUT_ON` times one of the rail's lightly damped modes at Floquet phase 0 (its cut-on modes,
     2597 and 2652 Hz for the Table 1 rail: :meth:`BlochCell.edge_modes`).  There the dispersion is
-    flat and the mode lightly damped: its resonance is sharp in the Floquet phase, and the ring's
-    phases 2 pi / N apart resolve it only on a longer ring (ALN668 at 359 km/h, harmonic 17 0.4 %
-    above the 2597 Hz mode: delta_dyn 0.62 % off a ring of 181 bays with 45 bays, 0.13 % with 63,
-    0.00 % with 91; tests/test_periodic.py)."""
+    flat and the mode lightly damped: its resonance is sharp in the Floquet phase (the wavenumber),
+    and the ring's phases 2 pi / N apart (wavenumbers 2 pi / (N l_s)) resolve it only on a ring of
+    :data:`CUT_ON_RING_M` or more (ALN668 at 359 km/h, harmonic 17 0.4 % above the 2597 Hz mode:
+    delta_dyn 0.62 % off a ring of 181 bays with 45 bays, 0.13 % with 63, 0.00 % with 91;
+    tests/test_periodic.py)."""
     f0 = speed / cell.bay
     lo, hi = CUT_ON
     top = (M - 1) // 2
