@@ -21,8 +21,9 @@ through the bay's variation of the receptance under a moving wheel (Hill's metho
 per wheel, the vehicle entering through its wheel receptance at the harmonics p omega_0 and the
 wheels' mean forces fixed by the vehicle's statics.  No time stepping, no start transient, no
 line ends.  The grid sizes are chosen from two physical lengths (:func:`grid_sizes`): the
-harmonics up to ``f_max`` [Hz] and a ring ``ring_margin`` [m] longer than the train, doubled until
-the sleeper on the ring's far side is at rest (:data:`RING_REST`).
+harmonics up to ``f_max`` [Hz] and a ring ``ring_margin`` [m] longer than the train, lengthened
+where a harmonic meets the rail's cut-on modes (:func:`meets_cut_on`) and doubled until the
+sleeper on the ring's far side is at rest (:data:`RING_REST`).
 
 **One kernel call a speed** (:func:`railviz_kernels.periodic_state.steady_state_kernel`): the
 lattice's kernel, the Hill matrix, the vehicle's circulant, the dense solve, the sleeper's history and
@@ -257,7 +258,8 @@ def grid_sizes(model: PeriodicModel, speed: float, max_samples: int | None = Non
     """(N bays of the ring, M instants per period), both odd: M resolves the harmonics up to
     ``f_max`` and keeps the lattice's edge clear of the rail's lightly damped modes
     (:func:`clear_samples`), N L exceeds the train by ``ring_margin`` (the first ring tried:
-    :func:`steady_state` doubles it where the track's waves reach round it, :data:`RING_REST`)."""
+    :func:`steady_state` lengthens it at the rail's cut-on modes, :func:`meets_cut_on`, and where
+    the track's waves reach round it, :data:`RING_REST`; N does not depend on the speed)."""
     f0 = speed / model.cell.bay
     M = _smooth_odd(max(model.min_samples, 2 * math.ceil(model.f_max / f0) + 1))
     N = _smooth_odd(math.ceil((model.train_length + model.ring_margin) / model.cell.bay))
