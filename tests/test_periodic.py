@@ -308,8 +308,8 @@ def test_window_ends_equals_numpys():
 
 def test_the_ring_stops_growing_at_its_bounds_on_an_undamped_track_and_says_how_far_from_rest():
     """No damping anywhere in the track: its waves never die out, the doubling stops at the bounds
-    (MAX_RING_BAYS bays, MAX_LATTICE points) with a finite result, and ``info["far_side"]`` says
-    the ring's far side is not at rest; on the paper's track it is."""
+    (MAX_RING_BAYS bays, MAX_LATTICE points) with a finite result, ``info["far_side"]`` says the
+    ring's far side is not at rest and a sweep's warnings say so; on the paper's track it is at rest."""
     from railviz.periodic.solve import MAX_LATTICE, MAX_RING_BAYS, RING_REST
 
     none = {f"track.{k}": 0.0 for k in ("pad_damping", "ballast_damping", "subgrade_damping", "ballast_shear_damping")}
@@ -318,6 +318,13 @@ def test_the_ring_stops_growing_at_its_bounds_on_an_undamped_track_and_says_how_
     assert s.n_bays > 4 * grid_sizes(periodic_model(SC), 300.0 / 3.6)[0]
     assert s.info["far_side"] > RING_REST and np.isfinite(s.z_sl) and np.isfinite(s.delta_dyn)
     assert steady_state(periodic_model(SC), 300.0 / 3.6).info["far_side"] < RING_REST
+    # and a sweep says so, naming the speeds; the paper's track's does not
+    import railviz
+
+    said = [w for w in railviz.sweep(SC.with_overrides(none), [300.0, 350.0], method="periodic", refine=False).warnings
+            if "reach round the longest ring" in w]
+    assert len(said) == 1 and "2 of 2 speeds (300 to 350 km/h)" in said[0]
+    assert not any("longest ring" in w for w in railviz.sweep(SC, [300.0, 350.0], method="periodic").warnings)
 
 
 def test_the_ring_is_longer_where_a_harmonic_meets_the_rails_cut_on_mode():

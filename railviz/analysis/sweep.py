@@ -332,9 +332,10 @@ def sweep(scenario, speeds=None, *, workers=None, cache=True, cache_dir=None, pr
     return res
 
 
-def periodic_notes(sc: Scenario, rows) -> list[str]:
-    """What a periodic sweep says of itself: its model, what of the scenario it leaves out, and
-    the speeds where the linear contact would pull (the linearisation does not hold there)."""
+def periodic_notes(sc: Scenario, rows, unsettled=()) -> list[str]:
+    """What a periodic sweep says of itself: its model, what of the scenario it leaves out, the
+    speeds where the linear contact would pull (the linearisation does not hold there) and those
+    (``unsettled``, km/h) where the track's waves reached round the longest ring."""
     notes = ["periodic steady state: the linear model (Hertz linearised at the static wheel loads) on the "
              "infinite periodic track, smooth rail"]
     if sc.settings["corrugation_amplitude"] != 0.0 or active_excitation(sc):
@@ -345,6 +346,10 @@ def periodic_notes(sc: Scenario, rows) -> list[str]:
         notes.append(f"the linear contact force falls below zero at {len(lost)} of {len(rows)} speeds "
                      f"({min(lost):g} to {max(lost):g} km/h): the wheels would lose contact there and the "
                      f"linear steady state does not hold; the time-domain method is the reference")
+    if unsettled:
+        notes.append(f"the track's waves still reach round the longest ring at {len(unsettled)} of {len(rows)} speeds "
+                     f"({min(unsettled):g} to {max(unsettled):g} km/h): with next to no damping they do not die "
+                     f"out, and the periodic curve there is approximate; the time-domain method is the reference")
     return notes
 
 
@@ -368,12 +373,13 @@ def periodic_sweep(sc: Scenario, speeds, refine=True, workers=None, progress=Non
     if soil is not None or layers is not None:
         return _ground_sweep(sc, speeds, refine, workers, progress, t0, soil, layers)
     model = periodic_model(sc)
-    rows = periodic_rows(sc, speeds, workers, progress, model=model)
+    unsettled = []
+    rows = periodic_rows(sc, speeds, workers, progress, model=model, unsettled=unsettled)
     want = _refinement(rows, speeds, refine)
-    extra = periodic_rows(sc, want, workers, model=model) if want else []
+    extra = periodic_rows(sc, want, workers, model=model, unsettled=unsettled) if want else []
     n = len(rows) + len(extra)
     return SweepResult(sc.name, sc.digest(), True, rows, extra, time.perf_counter() - t0, 0, n,
-                       workers or 0, "threads", periodic_notes(sc, rows + extra), method="periodic")
+                       workers or 0, "threads", periodic_notes(sc, rows + extra, unsettled), method="periodic")
 
 
 def _refinement(rows, speeds, refine) -> list[float]:
