@@ -318,6 +318,8 @@ def test_the_ring_stops_growing_at_its_bounds_on_an_undamped_track_and_says_how_
     assert s.n_bays > 4 * grid_sizes(periodic_model(SC), 300.0 / 3.6)[0]
     assert s.info["far_side"] > RING_REST and np.isfinite(s.z_sl) and np.isfinite(s.delta_dyn)
     assert steady_state(periodic_model(SC), 300.0 / 3.6).info["far_side"] < RING_REST
+    # the dashboard's LIVE grid stops at its own, shorter bound
+    assert steady_state(periodic_model(SC.with_overrides(none), **LIVE), 300.0 / 3.6).n_bays <= LIVE["max_ring_bays"]
     # and a sweep says so, naming the speeds; the paper's track's does not
     import railviz
 
@@ -330,8 +332,9 @@ def test_the_ring_stops_growing_at_its_bounds_on_an_undamped_track_and_says_how_
 def test_the_ring_is_longer_where_a_harmonic_meets_the_rails_cut_on_mode():
     """ALN668 at 359 km/h: harmonic 17 of the sleeper-passing frequency lies 0.4 % above the rail's
     lightly damped 2597 Hz mode at Floquet phase 0, a resonance sharp in the phase.  The default
-    ring (45 bays) puts delta_dyn 0.6 % off a ring of 181; the default grid makes the ring at least
-    60 m there and is within 0.1 %, and leaves it alone 2 km/h lower, where no harmonic is that close."""
+    ring (45 bays) puts delta_dyn 0.6 % off a ring of 181; the default grid doubles the ring there
+    (to 60 m at least) and is within 0.1 %, and leaves it alone 2 km/h lower, where no harmonic is
+    that close; a three-car train's longer ring is doubled too."""
     m = periodic_model(SC)
     v = 359.0 / 3.6
     N0, M0 = grid_sizes(m, v)
@@ -342,6 +345,14 @@ def test_the_ring_is_longer_where_a_harmonic_meets_the_rails_cut_on_mode():
     assert s.n_bays > 2 * N0 and abs(short.delta_dyn / ref.delta_dyn - 1) > 4e-3
     assert abs(s.delta_dyn / ref.delta_dyn - 1) < 1e-3 and abs(s.z_sl / ref.z_sl - 1) < 1e-3
     assert steady_state(m, 357.0 / 3.6).n_bays == N0
+    # three cars: their own ring (117 bays, 76 m) is 0.19 % off at 359.2 km/h; doubled, 0.00 %
+    m3 = periodic_model(SC.with_overrides({"consist.cars": 3}))
+    v3 = 359.207 / 3.6
+    N3 = grid_sizes(m3, v3)[0]
+    s3 = steady_state(m3, v3)
+    ref3 = steady_state(m3, v3, n_bays=363, n_samples=s3.n_samples)
+    assert abs(steady_state(m3, v3, n_bays=N3, n_samples=s3.n_samples).delta_dyn / ref3.delta_dyn - 1) > 1.5e-3
+    assert s3.n_bays > 2 * N3 and abs(s3.delta_dyn / ref3.delta_dyn - 1) < 5e-4
 
 
 SPOT_SPEEDS = (40.0, 100.0, 350.0, 450.0)

@@ -6,8 +6,8 @@ own: ``curve_83_first``); the time-domain sweep of the same 83 speeds in
 the same run (smooth rail, no cache, no refinement); and a 20 x 20 V_c map (:func:`railviz.vc_map`,
 pad x ballast stiffness, periodic, FAST grid).  The 83-speed curve takes a tenth of a second, so
 one timing of it is at the mercy of the shared host's minute: it is timed REPEATS times just
-before the time-domain sweep and REPEATS times just after (``walls_s``), and its median
-(``wall_s``) is the one compared with the sweep.
+before the time-domain sweep and REPEATS times just after (``walls_s``), and the upper of its two
+middle timings (``wall_s``, a median that leans slow) is the one compared with the sweep.
 
 Figures: wall and CPU seconds of each, ms per speed, the time-domain / periodic ratio per speed,
 the critical speeds both ways, the map's steady states per point and seconds per point, and the

@@ -81,8 +81,8 @@ RING_REST = 1e-2         # ... and longer still (doubled, :func:`steady_state_un
 MAX_RING_BAYS = 1200     # the longest ring the doubling goes to [bays] ...
 MAX_LATTICE = 100_000    # ... and the most lattice points (N M) it goes to (about 1.2 kB each)
 KEEP_LATTICE = 20_000    # a thread's workspace keeps the arrays of lattices up to this many points
-CUT_ON = (1.002, 1.008)  # the ring at least CUT_ON_RING_M long where a whole harmonic is this close to a lightly
-CUT_ON_RING_M = 60.0     # damped phase-0 mode (:func:`meets_cut_on`) [m]
+CUT_ON = (1.002, 1.008)  # the ring doubled and at least CUT_ON_RING_M long where a whole harmonic is this close to
+CUT_ON_RING_M = 60.0     # a lightly damped phase-0 mode (:func:`meets_cut_on`) [m]
 MAX_POINTS = 1500        # wheels x instants: the dense system is bounded (~0.3 s at most)
 WHEEL = 2                # Annex A's wheel 3 (0-based), the delta_dyn wheel
 UPSAMPLE = 8             # trigonometric interpolation of the forces for their extremes
@@ -92,8 +92,9 @@ UPSAMPLE = 8             # trigonometric interpolation of the forces for their e
 # delta_dyn within 1 % of the converged grid (tests/test_periodic.py)
 FAST = {"f_max": 600.0, "ring_margin": 10.0, "min_samples": 31}
 # coarser still, for a curve redrawn while a slider moves (the dashboard): over 40-450 km/h z_sl
-# within 0.2 %, delta_dyn within 0.6 % of the default grid (aln668, manchester1), 2-3 ms a speed
-LIVE = {"f_max": 400.0, "ring_margin": 10.0, "min_samples": 27}
+# within 0.2 %, delta_dyn within 0.6 % of the default grid (aln668, manchester1), 2-3 ms a speed; its
+# rings lengthened to 200 bays at most (an undamped track's would reach 819: 4x the time a curve)
+LIVE = {"f_max": 400.0, "ring_margin": 10.0, "min_samples": 27, "max_ring_bays": 200}
 
 
 @functools.cache
@@ -211,6 +212,7 @@ class PeriodicModel:
     f_max: float = F_MAX_HZ
     ring_margin: float = RING_MARGIN_M
     min_samples: int = MIN_SAMPLES
+    max_ring_bays: int = MAX_RING_BAYS   # the longest ring the two rules of steady_state_unlimited go to
     grids: dict = field(default_factory=dict, init=False, compare=False, repr=False)   # _collocation by (N, M)
 
     @property
@@ -229,11 +231,12 @@ def static_wheel_loads(vm: VehicleModel) -> np.ndarray:
 
 
 def periodic_model(scenario, f_max: float = F_MAX_HZ, ring_margin: float = RING_MARGIN_M,
-                   min_samples: int = MIN_SAMPLES) -> PeriodicModel:
+                   min_samples: int = MIN_SAMPLES, max_ring_bays: int = MAX_RING_BAYS) -> PeriodicModel:
     """Prepare ``scenario`` (name, path or Scenario) for :func:`steady_state`.  Its corrugation
     and [excitation] are not part of the linear steady state (a smooth rail, as the receptance);
     a zone or per-sleeper values are refused (the track must repeat every bay).  ``f_max`` [Hz],
-    ``ring_margin`` [m], ``min_samples`` (odd): the grid of :func:`grid_sizes`.  The defaults
+    ``ring_margin`` [m], ``min_samples`` (odd): the grid of :func:`grid_sizes`; ``max_ring_bays``
+    bounds the rings :func:`steady_state` lengthens it to (:data:`LIVE`'s are short).  The defaults
     converge z_sl to 0.1 % and delta_dyn to 0.5 % (161 instants: 0.1 %; the force has kinks where
     a wheel passes a rail node, so its maximum converges as 1 / M); :data:`FAST` is coarser.
     (tests/test_periodic.py::test_grid_converges)"""
@@ -251,7 +254,8 @@ def periodic_model(scenario, f_max: float = F_MAX_HZ, ring_margin: float = RING_
     x = vm.wheel_offset - vm.wheel_offset[0]
     cell = bloch_cell(sc.track, s)
     return PeriodicModel(cell, vm, x / cell.bay, P, hertz_stiffness(s["hertz_coefficient"], P),
-                         vm.static_wheel_load, float(x[-1]), float(f_max), float(ring_margin), int(min_samples))
+                         vm.static_wheel_load, float(x[-1]), float(f_max), float(ring_margin), int(min_samples),
+                         int(max_ring_bays))
 
 
 def grid_sizes(model: PeriodicModel, speed: float, max_samples: int | None = None) -> tuple[int, int]:
@@ -583,12 +587,20 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
     if N * cell.bay < model.train_length + cell.bay:
         raise PeriodicError(f"n_bays = {N} is not allowed: the ring ({N * cell.bay:g} m) must be longer than the "
                             f"train ({model.train_length:g} m)")
-    if n_bays is None and ground is None and meets_cut_on(cell, speed, M):
-        N = max(N, _smooth_odd(math.ceil(CUT_ON_RING_M / cell.bay)))     # its Floquet phases closer together
+    adapt = not n_bays and ground is None          # the grid's own ring, not one asked for or a soil's
+    top = min(MAX_RING_BAYS, model.max_ring_bays)
+    if adapt and meets_cut_on(cell, speed, M):
+        # its Floquet phases closer together: twice the ring and at least CUT_ON_RING_M (a 3-car train's
+        # 117 bays were 0.19 % off at 359 km/h, 243 bays 0.00 %)
+        longer = _smooth_odd(max(2 * N + 1, math.ceil(CUT_ON_RING_M / cell.bay)))
+        if longer <= top and longer * M <= MAX_LATTICE:
+            N = longer
     state = _solve(model, speed, N, M, ground)
-    while (n_bays is None and ground is None and _unrest(state) > RING_REST and 2 * N + 1 <= MAX_RING_BAYS
-           and (2 * N + 1) * M <= MAX_LATTICE):
-        N = _smooth_odd(2 * N + 1)         # the waves reach around the ring: lengthen it
+    while adapt and _unrest(state) > RING_REST:
+        longer = _smooth_odd(2 * N + 1)     # the waves reach around the ring: lengthen it
+        if longer > top or longer * M > MAX_LATTICE:
+            break
+        N = longer
         state = _solve(model, speed, N, M, ground)
     state.info["far_side"] = _unrest(state)      # RING_REST or less unless the doubling stopped at its bounds
     return state
@@ -599,9 +611,10 @@ def meets_cut_on(cell: BlochCell, speed: float, M: int) -> bool:
     :data:`CUT_ON` times one of the rail's lightly damped modes at Floquet phase 0 (its cut-on modes,
     2597 and 2652 Hz for the Table 1 rail: :meth:`BlochCell.edge_modes`).  There the dispersion is
     flat and the mode lightly damped: its resonance is sharp in the Floquet phase (the wavenumber),
-    and the ring's phases 2 pi / N apart (wavenumbers 2 pi / (N l_s)) resolve it only on a ring of
-    :data:`CUT_ON_RING_M` or more (ALN668 at 359 km/h, harmonic 17 0.4 % above the 2597 Hz mode:
-    delta_dyn 0.62 % off a ring of 181 bays with 45 bays, 0.13 % with 63, 0.00 % with 91;
+    and the ring's phases 2 pi / N apart (wavenumbers 2 pi / (N l_s)) resolve it only on a longer
+    ring: :func:`steady_state` doubles it there, to :data:`CUT_ON_RING_M` at least (ALN668 at 359
+    km/h, harmonic 17 0.4 % above the 2597 Hz mode: delta_dyn 0.62 % off a ring of 181 bays with 45
+    bays, 0.13 % with 63, 0.00 % with 91; three cars 0.19 % with their 117 bays, 0.00 % with 243;
     tests/test_periodic.py)."""
     f0 = speed / cell.bay
     lo, hi = CUT_ON
