@@ -44,7 +44,6 @@ def run(quick: bool = False) -> dict:
     # are made then (kept for later curves); timed on its own, the curves below are the ones after it
     _, wall, cpu, load = _timed(lambda: sweep(SCENARIO, paper_speeds(), method="periodic", refine=False))
     out["curve_83_first"] = {"wall_s": round(wall, 3), "cpu_s": round(cpu, 3), "load_before": load}
-    walls = {}
     curve_83 = []
 
     def periodic_curve(step=5.0):
@@ -67,15 +66,13 @@ def run(quick: bool = False) -> dict:
                           "critical_speed_delta_kmh": res.critical_speed_delta_kmh}
     curve_83 += [periodic_curve() for _ in range(REPEATS)]
     mid = sorted(curve_83, key=lambda c: c["wall_s"])[len(curve_83) // 2]
-    walls["curve_83"] = mid["wall_s"]
     out["curve_83"] = dict(mid, wall_s=round(mid["wall_s"], 3), cpu_s=round(mid["cpu_s"], 3),
                            ms_per_speed=round(1e3 * mid["wall_s"] / mid["n_speeds"], 2),
                            walls_s=[round(c["wall_s"], 3) for c in curve_83])
     c411 = periodic_curve(1.0)
-    walls["curve_411"] = c411["wall_s"]
     out["curve_411"] = dict(c411, wall_s=round(c411["wall_s"], 3), cpu_s=round(c411["cpu_s"], 3),
                             ms_per_speed=round(1e3 * c411["wall_s"] / c411["n_speeds"], 2))
-    per_speed_periodic = walls["curve_83"] / out["curve_83"]["n_speeds"]
+    per_speed_periodic = mid["wall_s"] / mid["n_speeds"]
     out["speedup_per_speed"] = round(td_wall / len(speeds) / per_speed_periodic, 1)
     out["speedup_per_speed_cpu"] = round((td_cpu / len(speeds)) / (mid["cpu_s"] / mid["n_speeds"]), 1)
     n = 5 if quick else 20
@@ -87,8 +84,8 @@ def run(quick: bool = False) -> dict:
                   "ms_per_steady_state_cpu": round(1e3 * cpu / max(1, m.n_evaluations), 2),
                   "workers": m.workers, "load_before": load}
     out["meets_target"] = None if quick else {
-        "curve_83": walls["curve_83"] <= TARGETS["curve_83_s"],
-        "curve_411": walls["curve_411"] <= TARGETS["curve_411_s"],
+        "curve_83": mid["wall_s"] <= TARGETS["curve_83_s"],
+        "curve_411": c411["wall_s"] <= TARGETS["curve_411_s"],
         "speedup": out["speedup_per_speed"] >= TARGETS["speedup_per_speed"],
         "map_20x20": wall <= TARGETS["map_20x20_s"]}
     return out

@@ -589,20 +589,22 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
                             f"train ({model.train_length:g} m)")
     adapt = not n_bays and ground is None          # the grid's own ring, not one asked for or a soil's
     top = min(MAX_RING_BAYS, model.max_ring_bays)
+
+    def fits(n: int) -> bool:                      # a ring the two rules may go to
+        return n <= top and n * M <= MAX_LATTICE
+
     if adapt and meets_cut_on(cell, speed, M):
         # its Floquet phases closer together: twice the ring and at least CUT_ON_RING_M (a 3-car train's
         # 117 bays were 0.19 % off at 359 km/h, 243 bays 0.00 %)
         longer = _smooth_odd(max(2 * N + 1, math.ceil(CUT_ON_RING_M / cell.bay)))
-        if longer <= top and longer * M <= MAX_LATTICE:
-            N = longer
+        N = longer if fits(longer) else N
     state = _solve(model, speed, N, M, ground)
-    while adapt and _unrest(state) > RING_REST:
-        longer = _smooth_odd(2 * N + 1)     # the waves reach around the ring: lengthen it
-        if longer > top or longer * M > MAX_LATTICE:
-            break
-        N = longer
+    far = _unrest(state)
+    while adapt and far > RING_REST and fits(_smooth_odd(2 * N + 1)):
+        N = _smooth_odd(2 * N + 1)           # the waves reach around the ring: lengthen it
         state = _solve(model, speed, N, M, ground)
-    state.info["far_side"] = _unrest(state)      # RING_REST or less unless the doubling stopped at its bounds
+        far = _unrest(state)
+    state.info["far_side"] = far             # RING_REST or less unless the doubling stopped at its bounds
     return state
 
 
