@@ -303,25 +303,16 @@ def modal_gaps(lam, omega, n_classes, gaps, near):
             near[b] = close
 
 
-@jit
-def modal_support(X, n_classes, support, k_ref, rows, cols, out):
-    """out[t, b] = conj(D_b^-1)[rows[t], cols[t]] from the rail's part A_b^-1 = sum_k P_k / (lam_k
-    - omega_b^2) and the support's rank-one remainder by Sherman-Morrison: D^-1 = A^-1 - c g g^H,
-    g = A^-1 e0, c = delta / (1 + delta g_0), delta = support_b - k_ref (A Hermitian, g_0 real).
-    X (N, 2 (n_out + m), n_p): for the lattice point b = r + n_classes p, X[r, t, p] + i X[r,
-    n_out + m + t, p] = A_b^-1[rows[t], cols[t]] (t < n_out) and g_i at t = n_out + i (i < m):
-    the modal sum of :func:`modal_gaps`' weights (one product per phase class; the points of a
-    class contiguous, the work vectorised over them).  support (n,) complex [N/m], k_ref [N/m],
-    rows, cols (n_out,) int64, out (n_out, n) complex [m/N].  (:func:`modal_support_class` a
-    class at a time.)"""
-    for r in range(n_classes):
-        modal_support_class(X[r], r, n_classes, support, k_ref, rows, cols, out)
-
-
 @jit(inline=True)
 def modal_support_class(x, r, n_classes, support, k_ref, rows, cols, out):
-    """:func:`modal_support` for phase class r alone, x = X[r] (2 (n_out + m), n_p): its points
-    b = r + n_classes p of ``out``."""
+    """out[t, b] = conj(D_b^-1)[rows[t], cols[t]] at the lattice points b = r + n_classes p of phase
+    class r, from the rail's part A_b^-1 = sum_k P_k / (lam_k - omega_b^2) and the support's
+    rank-one remainder by Sherman-Morrison: D^-1 = A^-1 - c g g^H, g = A^-1 e0, c = delta / (1 +
+    delta g_0), delta = support_b - k_ref (A Hermitian, g_0 real).  x (2 (n_out + m), n_p): x[t, p]
+    + i x[n_out + m + t, p] = A_b^-1[rows[t], cols[t]] (t < n_out) and g_i at t = n_out + i (i <
+    m), the class's modal sum of :func:`modal_gaps`' weights (one product per class; the work
+    vectorised over its points).  support (n,) complex [N/m], k_ref [N/m], rows, cols (n_out,)
+    int64, out (n_out, n) complex [m/N]."""
     n_out = rows.shape[0]
     m = x.shape[0] // 2 - n_out
     im = n_out + m

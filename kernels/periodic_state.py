@@ -120,7 +120,7 @@ def modal_inverse(K0, K1, M0, M1, k_ref, lam, P, rows, cols, n_classes, theta, o
     support k_s[b] (nh,): the rail's modes at the ``n_classes`` phases (lam, P of
     :meth:`railviz.model.bloch.BlochCell.modal_columns` for these rows and columns; one matrix
     product per phase class: :func:`kernels.periodic.modal_gaps`, :func:`kernels.periodic.
-    modal_support`), the few points next to a rail mode by direct inversion
+    modal_support_class`), the few points next to a rail mode by direct inversion
     (:func:`kernels.periodic.bloch_inverse`).  gaps, near, X: workspace (:class:`LatticeWork`)."""
     modal_gaps(lam, omega, n_classes, gaps, near)
     for r in range(n_classes):          # a class at a time: its modal sums X stay in the cache

@@ -118,7 +118,7 @@ class BlochCell:
         of column 0 of A^-1 = sum_k phi_k phi_k^H / (lam_k - omega^2) (:meth:`rail_modes`),
         phi_k[rows[t]] conj(phi_k[cols[t]]) at [r, t, k] and phi_k[i] conj(phi_k[0]) at [r, n_out
         + i, k], the real parts first, then the imaginary: the modal sum at every lattice point of
-        a phase class one matrix product (:func:`railviz_kernels.periodic.modal_support`).  Once
+        a phase class one matrix product (:func:`railviz_kernels.periodic.modal_support_class`).  Once
         per (N, rows, cols)."""
         key = ("columns", n_phases, rows.tobytes(), cols.tobytes())
         got = self.cache.get(key)
