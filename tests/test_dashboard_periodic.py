@@ -131,6 +131,25 @@ def test_the_contact_loss_note_names_both_methods(view):
     assert view.periodic.curve.loss_speeds == []
 
 
+def test_the_vc_text_says_where_the_ring_is_short_of_rest(view):
+    """A curve whose ring stayed short of rest at some speeds (a track with next to no damping) says
+    so beside its V_c; the default curve does not."""
+    import dataclasses
+
+    p = view.periodic
+    before = p.curve
+    assert before.unsettled == () and "longest ring" not in plain(p.vc.object)
+    try:
+        p.curve = dataclasses.replace(before, unsettled=(300.0, 320.0))
+        p._vc_text()
+        said = "At 2 speeds (300 to 320 km/h) the track's waves still reach round the longest ring"
+        assert said in plain(p.vc.object)
+    finally:
+        p.curve = before
+        p._vc_text()
+    assert "longest ring" not in plain(p.vc.object)
+
+
 class _Response:
     def __init__(self, peaks):
         self.peaks = peaks

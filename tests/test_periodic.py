@@ -329,6 +329,22 @@ def test_the_ring_stops_growing_at_its_bounds_on_an_undamped_track_and_says_how_
     assert not any("longest ring" in w for w in railviz.sweep(SC, [300.0, 350.0], method="periodic").warnings)
 
 
+def test_a_map_and_the_live_curve_say_where_the_ring_is_short_of_rest():
+    """The undamped track of the test above: a V_c map's warnings count its points whose ring stayed
+    short of rest and the live curve lists the speeds; the paper's track's say nothing."""
+    from railviz.analysis.vc_map import periodic_curve, vc_map
+
+    none = {f"track.{k}": 0.0 for k in ("pad_damping", "ballast_damping", "subgrade_damping", "ballast_shear_damping")}
+    axes = ("track.pad_stiffness=1.5e8:2e8:2", "track.ballast_stiffness=1.8e8:2e8:2")
+    said = [w for w in vc_map(SC.with_overrides(none), *axes, [280.0, 300.0, 320.0], refine=False).warnings
+            if "reach round the longest ring" in w]
+    assert len(said) == 1 and said[0].startswith("the track's waves still reach round the longest ring at 4 of 4 ")
+    assert not any("longest ring" in w for w in vc_map(SC, *axes, [280.0, 300.0, 320.0], refine=False).warnings)
+    c = periodic_curve(periodic_model(SC.with_overrides(none), **LIVE), [280.0, 300.0, 320.0], None)
+    assert c["unsettled"] == [280.0, 300.0, 320.0]
+    assert periodic_curve(periodic_model(SC, **LIVE), [280.0, 300.0, 320.0], None)["unsettled"] == []
+
+
 def test_the_ring_is_longer_where_a_harmonic_meets_the_rails_cut_on_mode():
     """ALN668 at 359 km/h: harmonic 17 of the sleeper-passing frequency lies 0.4 % above the rail's
     lightly damped 2597 Hz mode at Floquet phase 0, a resonance sharp in the phase.  The default

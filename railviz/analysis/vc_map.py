@@ -225,14 +225,17 @@ def periodic_curve(model, speeds, step: float | None = 1.0, workers: int = 1) ->
     (``step`` None: the coarse peak).  {"rows": every steady state computed (ascending speed;
     speed_kmh, z_sl_mm [mm], delta_dyn, loss), "vc": V_c from z_sl, "vc_delta": from delta_dyn
     [km/h] or None, "n": steady states, "loss": the linear contact force falls below zero
-    somewhere, "others": (:func:`other_peaks` of z_sl, of delta_dyn)}."""
+    somewhere, "unsettled": the speeds [km/h] whose ring stayed short of rest at its bounds (the
+    track's waves reach round it: next to no damping; :data:`railviz.periodic.solve.RING_REST`),
+    "others": (:func:`other_peaks` of z_sl, of delta_dyn)}."""
     from railviz.periodic.curve import steady_states
-    from railviz.periodic.solve import steady_state
+    from railviz.periodic.solve import RING_REST, steady_state
 
     memo = {}
 
     def row(v, s):
-        return {"speed_kmh": v, "z_sl_mm": s.z_sl * 1e3, "delta_dyn": s.delta_dyn, "loss": s.contact_loss}
+        return {"speed_kmh": v, "z_sl_mm": s.z_sl * 1e3, "delta_dyn": s.delta_dyn, "loss": s.contact_loss,
+                "unsettled": s.info.get("far_side", 0.0) > RING_REST}
 
     def at(v):
         v = round(float(v), 6)
@@ -256,16 +259,18 @@ def periodic_curve(model, speeds, step: float | None = 1.0, workers: int = 1) ->
         else:
             out.append(golden_max(lambda v, key=key: at(v)[key], speeds[i - 1], speeds[i], speeds[i + 1], step))
     return {"rows": [memo[v] for v in sorted(memo)], "vc": out[0], "vc_delta": out[1], "n": len(memo),
-            "loss": any(r["loss"] for r in memo.values()), "others": tuple(other_peaks(rows, k) for k in CURVE_KEYS)}
+            "loss": any(r["loss"] for r in memo.values()),
+            "unsettled": [v for v in sorted(memo) if memo[v]["unsettled"]],
+            "others": tuple(other_peaks(rows, k) for k in CURVE_KEYS)}
 
 
 def periodic_point(model, speeds, step: float | None = 1.0) -> tuple:
     """(V_c from z_sl, V_c from delta_dyn [km/h] or None each, number of steady states, contact
-    loss anywhere, (other peaks of z_sl, of delta_dyn)) of one
+    loss anywhere, (other peaks of z_sl, of delta_dyn), the ring short of rest anywhere) of one
     :class:`~railviz.periodic.solve.PeriodicModel` over ``speeds`` [km/h]: :func:`periodic_curve`
     on one thread."""
     c = periodic_curve(model, speeds, step)
-    return c["vc"], c["vc_delta"], c["n"], c["loss"], c["others"]
+    return c["vc"], c["vc_delta"], c["n"], c["loss"], c["others"], bool(c["unsettled"])
 
 
 # -- planning: everything checked before anything runs -------------------------------------------
@@ -359,13 +364,17 @@ def run_map(plan: MapPlan, *, workers=None, progress=None, cache=True, cache_dir
     nx = len(plan.x.values)
     notes = []
     if plan.method == "periodic":
-        vz, vd, n_eval, loss, others, workers_used, pool_used = _run_periodic(plan, workers, progress, grid)
+        vz, vd, n_eval, loss, others, unsettled, workers_used, pool_used = _run_periodic(plan, workers, progress, grid)
         if scheduler is not None or pool is not None:
             notes.append(f"{'scheduler' if scheduler is not None else 'pool'} is not used by the periodic method: "
                          f"it runs here on {workers_used} threads")
         if any(loss):
             notes.append(f"the linear contact force falls below zero at {sum(loss)} of {len(loss)} points: the "
                          f"linear steady state does not hold there; the time-domain method is the reference")
+        if any(unsettled):
+            notes.append(f"the track's waves still reach round the longest ring at {sum(unsettled)} of "
+                         f"{len(unsettled)} points: with next to no damping they do not die out, and V_c there is "
+                         f"approximate; the time-domain method is the reference")
     else:
         from railviz.analysis.runner import Batch
 
@@ -417,7 +426,7 @@ def _run_periodic(plan: MapPlan, workers, progress, grid=None):
             with ThreadPoolExecutor(workers) as ex:
                 got = list(ex.map(one, plan.scenarios))
     return ([g[0] for g in got], [g[1] for g in got], sum(g[2] for g in got), [g[3] for g in got],
-            [g[4] for g in got], workers, "threads")
+            [g[4] for g in got], [g[5] for g in got], workers, "threads")
 
 
 def vc_map(scenario, x, y, speeds=None, *, method="periodic", workers=None, progress=None, refine=True,

@@ -45,7 +45,9 @@ MAPS = JobRegistry(lambda: runtime.start().map_pool, size=8, live=False)
 class PeriodicCurve:
     """The linear periodic steady state of one set of settings: ``rows`` (ascending speed; dicts
     with speed_kmh, z_sl_mm [mm], delta_dyn, contact_loss), V_c from z_sl (``vc``) and from
-    delta_dyn (``vc_delta``) [km/h] or None, or ``not_periodic``: why the track has none."""
+    delta_dyn (``vc_delta``) [km/h] or None, or ``not_periodic``: why the track has none;
+    ``unsettled``: the speeds [km/h] where the track's waves still reached round the longest ring
+    (next to no damping: the curve there is approximate)."""
 
     rows: tuple = ()
     vc: float | None = None
@@ -53,6 +55,7 @@ class PeriodicCurve:
     not_periodic: str = ""
     wall_s: float = 0.0
     n_states: int = 0
+    unsettled: tuple = ()
 
     @property
     def loss_speeds(self) -> list[float]:
@@ -87,7 +90,7 @@ def compute_curve(inputs: dict) -> PeriodicCurve:
     c = periodic_curve(periodic_model(sc, **LIVE), list(LIVE_SPEEDS), 1.0, LIVE_WORKERS)
     rows = tuple({"speed_kmh": r["speed_kmh"], "z_sl_mm": r["z_sl_mm"], "delta_dyn": r["delta_dyn"],
                   "contact_loss": bool(r["loss"])} for r in c["rows"])
-    return PeriodicCurve(rows, c["vc"], c["vc_delta"], "", time.perf_counter() - t0, c["n"])
+    return PeriodicCurve(rows, c["vc"], c["vc_delta"], "", time.perf_counter() - t0, c["n"], tuple(c["unsettled"]))
 
 
 def not_periodic_reason(variation: str) -> str:

@@ -64,6 +64,15 @@ RAIL_HEAD_NOTE = ("the rail head (corrugation, irregularity, defect), the speed 
                   "it: it is the smooth rail's linear steady state")
 
 
+def unsettled_note(speeds) -> str:
+    """The sentence said of a periodic curve whose ring stayed short of rest at ``speeds`` [km/h] ('' if none)."""
+    if not speeds:
+        return ""
+    return (f" ⚠ At {len(speeds)} speeds ({min(speeds):g} to {max(speeds):g} km/h) the track's waves still reach "
+            f"round the longest ring: with next to no damping they do not die out, and the curve there is "
+            f"approximate; the time-domain sweep is the reference.")
+
+
 class PeriodicView(pn.viewable.Viewer):
     """The periodic curve on a :class:`~railviz.figures.sweep.SweepFigure`, its V_c and the map."""
 
@@ -223,7 +232,7 @@ class PeriodicView(pn.viewable.Viewer):
         self.vc.object = esc(
             f"Linear periodic steady state of these settings: V_c = {kmh(c.vc)} from z_sl, {kmh(c.vc_delta)} from "
             f"δ_dyn · {pred_txt} · {len(c.rows)} speeds, {c.wall_s:.2f} s. It follows the settings; "
-            f"{RAIL_HEAD_NOTE}.")
+            f"{RAIL_HEAD_NOTE}." + unsettled_note(c.unsettled))
 
     # -- where contact is lost ---------------------------------------------------------------------
     def set_sweep(self, res, stale: bool) -> None:
@@ -333,7 +342,8 @@ class PeriodicView(pn.viewable.Viewer):
             "the star is the session's point and follows the sliders; the map is recomputed when another setting "
             "changes)" + (". Across a dashed orange edge another peak of the curve governs: two peaks of comparable "
                           "prominence trade places there (the hover lists each point's next peaks)"
-                          if any(p.changes.data["x0"] for p in self.map_panels) else ""))
+                          if any(p.changes.data["x0"] for p in self.map_panels) else "")
+            + "".join(f" ⚠ {w[:1].upper()}{w[1:]}." for w in res.warnings))
 
     def _move_marker(self, *_):
         x, y = own_point(self.model.inputs())
