@@ -139,10 +139,13 @@ class Server:
 class Page:
     """A page of the dashboard at ``url`` (``browser.new_page``) with its console errors and warnings
     and its page errors collected in ``console`` ("error: ...", "warning: ...", "pageerror: ...").
-    ``wait_until="commit"``: return as soon as the answer starts (to act while the page loads)."""
+    ``wait_until="commit"``: return as soon as the answer starts (to act while the page loads);
+    ``mobile``: a phone's browser (touch, 3 device pixels a CSS pixel, the page's meta viewport obeyed:
+    without one it lays the page out 980 px wide and scales it down)."""
 
-    def __init__(self, browser, url, width=1400, height=1000, wait_until="load"):
-        self.pg = browser.new_page(viewport={"width": width, "height": height})
+    def __init__(self, browser, url, width=1400, height=1000, wait_until="load", mobile=False):
+        phone = {"is_mobile": True, "has_touch": True, "device_scale_factor": 3} if mobile else {}
+        self.pg = browser.new_page(viewport={"width": width, "height": height}, **phone)
         self.console = []
         self.pg.on("console", lambda m: self.console.append(f"{m.type}: {m.text}")
                    if m.type in ("error", "warning") else None)

@@ -67,7 +67,8 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
       (the vehicle, the rail head, the cars, the snapped amplitude) reach the run shown and are the
       only ones in its URL; the title and the vehicle select show the label as typed; a value typed
       into the dt box is refused by name, value and range and the last good numbers stay; the
-      sidebar leaves the notebook on screen and the page is no wider than the phone.
+      sidebar leaves the notebook on screen, the page is laid out at the phone's width (a phone's
+      browser, which obeys the page's meta viewport) and is no wider than the phone.
     """
     from railviz.dashboard.app import URL_KEYS
 
@@ -81,7 +82,8 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
     valid = {"vehicle": "hostile", "a": "0.0123", "rail": "joint", "cars": "2"}
     bad = {"V": "1e6", "dt": "nan", "epb": "inf", "kp": "-5", "seed": "1_0", "lam": "1" * 70_000}   # > 64 kB
     hostile = {name: HOSTILE for name in URL_KEYS.values()} | valid | bad | {HOSTILE: "1", "theme": HOSTILE}
-    b = Page(browser, dashboard_server + "?" + urllib.parse.urlencode(hostile) + "&cars=2", width=390, height=844)
+    b = Page(browser, dashboard_server + "?" + urllib.parse.urlencode(hostile) + "&cars=2", width=390, height=844,
+             mobile=True)
 
     # B: the notices first (toasts, gone after 8 s; B's two-car run may take longer), the markup in
     # them as text
@@ -114,7 +116,8 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
         const t = document.querySelector('#header a.title').getBoundingClientRect();
         const m = document.querySelector('#main');
         return {h: s.height, page: document.documentElement.scrollWidth, title: t.right,
-                main: getComputedStyle(m).overflowX}; }""")
+                main: getComputedStyle(m).overflowX, layout: window.innerWidth}; }""")
+    assert box["layout"] == 390, box         # the phone lays the page out at its own width (meta viewport)
     assert box["h"] <= SIDEBAR_VH / 100 * 844 + 1 and SIDEBAR_VH <= 30, box
     assert box["page"] <= 390 and box["title"] <= 390 and box["main"] == "hidden", box
 

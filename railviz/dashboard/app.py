@@ -742,6 +742,8 @@ def build_app():
         title="railviz · the critical speed of a train/track system", sidebar=[dash.sidebar()],
         main=dash.roots(), sidebar_width=340, header_background="#1b4f72", main_max_width="1150px",
         theme="default", raw_css=[NARROW_CSS],
+        # a phone lays the page out at its own width (without it, at 980 px scaled down: unreadable)
+        meta_viewport="width=device-width, initial-scale=1",
         # no header busy spinner: Panel's is one process-wide flag, so every session's spinner turned
         # on for any session's work (and each event of one session updated all the others' pages);
         # the Passage shows its own 'computing' state
