@@ -270,3 +270,16 @@ def test_the_sweep_bar_moves_with_the_runs_under_way(capsys):
     bar.close()
     err = capsys.readouterr().err.replace("\r", "\n")
     assert " 10%|" in err and "1/10 runs done" in err and "  9%|" not in err
+
+
+def test_the_sweep_line_calls_a_weak_peak_weak():
+    """The summary line of ``railviz sweep`` names a weak peak (a bump of 0.025 % on a flat z_sl) and
+    leaves a clear one (20 % in delta_dyn) as it was."""
+    from railviz.analysis.sweep import SweepResult
+    from railviz.cli.commands.sweep import _line
+
+    rows = [{"speed_kmh": s, "z_sl_mm": 0.4 + 1e-4 * (s == 200.0), "delta_dyn": 1.0 + 0.2 * (s == 250.0),
+             "contact_loss": False} for s in range(100, 301, 10)]
+    line = _line(SweepResult("aln668", "x", True, rows))
+    assert line.startswith("critical speed 200.0 km/h (z_sl, a weak peak: only 0.025 % above the curve on either "
+                           "side), 250.0 km/h (delta_dyn); range")

@@ -150,6 +150,36 @@ def test_the_vc_text_says_where_the_ring_is_short_of_rest(view):
     assert "longest ring" not in plain(p.vc.object)
 
 
+def test_a_weak_peak_is_called_weak_beside_its_vc(view):
+    """Stiff pads on very soft ballast (270 and 50 MN/m): the live curve's z_sl(V) is nearly flat and
+    its V_c a bump; the V_c text says it is a weak peak, by how much it stands out (the coarse curve's
+    own rows, checked here), and the time-domain sweep's line does the same for its own peaks."""
+    from railviz.analysis.critical import WEAK_PEAK, dominant_peak
+    from railviz.dashboard.critical import sweep_status
+
+    p = view.periodic
+    c = live.compute_curve(dict(p.model.inputs(), pad_stiffness=270.0, ballast_stiffness=50.0))
+    coarse = [r for r in c.rows if r["speed_kmh"] in live.LIVE_SPEEDS]
+    peak = dominant_peak([r["speed_kmh"] for r in coarse], [r["z_sl_mm"] for r in coarse])
+    assert c.relative_prominence[0] == pytest.approx(peak.relative_prominence) and peak.weak
+    before = p.curve
+    try:
+        p.curve = c
+        p._vc_text()
+        said = f"V_c = {c.vc:g} km/h from z_sl (a weak peak: only {100 * peak.relative_prominence:.2g} % above"
+        assert said in plain(p.vc.object)
+    finally:
+        p.curve = before
+        p._vc_text()
+    assert "weak peak" not in plain(p.vc.object) and before.relative_prominence[0] > WEAK_PEAK
+    v = np.arange(100.0, 301.0, 10.0)
+    rows = [{"speed_kmh": s, "z_sl_mm": 0.4 + 1e-4 * (s == 200.0), "delta_dyn": 1.0 + 0.2 * (s == 250.0),
+             "contact_loss": False} for s in v]
+    status = plain(sweep_status(SweepResult("aln668", "x", True, rows)))
+    assert "V_c from z_sl: 200 km/h** (a weak peak: only 0.025 % above the curve on either side)" in status
+    assert "from δ_dyn: 250 km/h ·" in status
+
+
 class _Response:
     def __init__(self, peaks):
         self.peaks = peaks

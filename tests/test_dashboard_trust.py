@@ -119,6 +119,7 @@ def test_a_sweep_is_marked_as_earlier_settings_when_the_track_changes(shared_rec
     assert c.stale and shown(c.notice) and "earlier settings" in c.notice.object
     # the sweep's own curves faded (not the figure: the periodic curve on it follows the settings)
     assert "170 → 100 MN/m" in c.notice.object and c.figure.z.dimmed and c.figure.d.dimmed
+    assert c.status.styles == {"opacity": "0.4"}     # the sweep's V_c line is the earlier settings' too
     assert c.periodic.lines["z_sl_mm"].line.glyph.line_alpha == 1.0
     assert c.prediction is pred                      # the sweep's own prediction, not the new track's
     assert d.about.sweep_result is None              # the About table does not report it as current
@@ -127,6 +128,7 @@ def test_a_sweep_is_marked_as_earlier_settings_when_the_track_changes(shared_rec
     d.model.pad_stiffness = 170.0                     # back: current again
     assert not c.stale and not shown(c.notice)
     assert c.plots.styles == {"opacity": "1"} and not c.figure.z.dimmed   # explicit: a browser keeps a dropped style
+    assert c.status.styles == {"opacity": "1"}
     SWEEPS.clear()
 
 

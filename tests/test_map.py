@@ -161,6 +161,31 @@ CLI_ERRORS = {
 }
 
 
+def test_a_map_says_where_its_v_c_comes_from_a_weak_peak():
+    """Very soft ballast (50 MN/m) under stiff pads: z_sl(V) is nearly flat, its dominant bump a weak
+    peak (less than WEAK_PEAK above the curve on either side, as the coarse curve shows), and the map's
+    warnings count those points; the paper's track's map has none."""
+    from railviz.analysis.critical import WEAK_PEAK, dominant_peak
+    from railviz.analysis.vc_map import weak_notes
+
+    speeds = paper_speeds(60.0, 200.0, 20.0)
+    soft = vc_map("aln668", "track.pad_stiffness=2.6e8:2.8e8:2", "track.ballast_stiffness=4.5e7:5e7:2", speeds)
+    coarse = railviz.sweep("aln668", speeds, method="periodic", refine=False, **{"track.pad_stiffness": 2.6e8,
+                                                                                  "track.ballast_stiffness": 4.5e7})
+    p = dominant_peak([r["speed_kmh"] for r in coarse.rows], [r["z_sl_mm"] for r in coarse.rows])
+    assert p is not None and p.relative_prominence < WEAK_PEAK        # independent of the map's code
+    said = [w for w in soft.warnings if "z_sl peak that gives V_c is weak" in w]
+    assert len(said) == 1 and said[0].startswith("at ") and " of 4 points" in said[0]
+    paper = vc_map("aln668", "track.pad_stiffness=1.6e8:1.8e8:2", "track.ballast_stiffness=1.9e8:2.1e8:2",
+                   paper_speeds(200.0, 300.0, 20.0))
+    assert not any("weak" in w for w in paper.warnings)
+    assert weak_notes([(0.5 * WEAK_PEAK, None), (2 * WEAK_PEAK, 0.1 * WEAK_PEAK)]) == [
+        f"at 1 of 2 points the z_sl peak that gives V_c is weak (less than {100 * WEAK_PEAK:g} % above the curve on "
+        "either side): the curve is nearly flat there",
+        f"at 1 of 2 points the delta_dyn peak that gives V_c is weak (less than {100 * WEAK_PEAK:g} % above the curve "
+        "on either side): the curve is nearly flat there"]
+
+
 @pytest.mark.parametrize("case", CLI_ERRORS)
 def test_cli_errors(cli, case):
     argv, fragment = CLI_ERRORS[case]
@@ -202,11 +227,13 @@ def test_map_figure_heat_map_contours_and_own_point(tmp_path):
     f = fig.MapFigure(res)
     p = f.z.figure
     # axes in MN/m (the dashboard sliders' unit; the result's x, y stay N/m)
-    assert p.xaxis[0].axis_label == "track.pad_stiffness [MN/m]" and p.yaxis[0].axis_label == f"{BALLAST} [MN/m]"
+    # the axes in words (the keys' declarations), the keys themselves in the JSON and the CSV
+    assert p.xaxis[0].axis_label == "Rail pad stiffness k_p [MN/m]"
+    assert p.yaxis[0].axis_label == "Ballast stiffness k_b [MN/m]"
     assert (p.x_range.start, p.x_range.end) == pytest.approx((50.0, 450.0))      # 100..400 MN/m, cells 100 wide
     assert (p.y_range.start, p.y_range.end) == pytest.approx((50.0, 350.0))
     tips = dict(next(t for t in p.tools if isinstance(t, HoverTool)).tooltips)
-    assert f"{BALLAST} [MN/m]" in tips and "track.pad_stiffness [MN/m]" in tips
+    assert "Ballast stiffness k_b [MN/m]" in tips and "Rail pad stiffness k_p [MN/m]" in tips
     contours = [r for r in p.renderers if isinstance(r, ContourRenderer)]
     assert len(contours) == 1 and len(f.z.levels) >= 3
     lo, hi = np.nanmin(res.vc_array()), np.nanmax(res.vc_array())

@@ -94,3 +94,24 @@ def test_prominence_matches_scipy():
         assert mine.keys() == ref.keys()
         for k in ref:
             assert mine[k] == pytest.approx(ref[k], abs=1e-12)
+
+
+def test_a_bump_on_a_nearly_flat_curve_is_a_weak_peak():
+    """The relative prominence is the peak's height above its higher foot over its value: a Lorentzian
+    of height a on a base b, sampled at its centre, with both feet at the sweep's ends; a bump of 0.1 %
+    is weak (the front ends say so), a resonance of 10 % is not."""
+    from railviz.analysis.critical import WEAK_PEAK, weak_peak_note
+
+    v = np.arange(40.0, 451.0, 1.0)
+    for a, weak in ((1e-3, True), (0.1, False)):
+        y = 1.0 + a * lorentz(v, 200.0, 5.0)
+        p = dominant_peak(v, y)
+        foot = max(y[0], y[-1])
+        assert p.relative_prominence == pytest.approx((y[160] - foot) / y[160], rel=1e-12)
+        assert p.weak is weak and (p.relative_prominence < WEAK_PEAK) is weak
+        assert p.to_dict()["weak"] is weak and p.to_dict()["relative_prominence"] == p.relative_prominence
+        note = weak_peak_note(p)
+        assert (note == "") is not weak
+        if weak:
+            assert note == f" (a weak peak: only {100 * p.relative_prominence:.2g} % above the curve on either side)"
+    assert weak_peak_note(None) == "" and weak_peak_note(0.5e-2) != "" and weak_peak_note(0.02) == ""

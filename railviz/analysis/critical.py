@@ -26,6 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 
 RANGE_FALL = 0.9   # fraction of each flank's height (peak - foot) that defines the critical range
+# a peak less than this fraction of its own height above its higher foot is *weak*: the curve is nearly
+# flat there and the front ends say so beside its V_c (the paper's V_c peaks stand 8-26 % above their
+# feet; on very soft ballast the sleeper-passing resonance is damped to bumps of 0.1-1 %)
+WEAK_PEAK = 0.01
 
 
 @dataclass(frozen=True)
@@ -41,12 +45,23 @@ class Peak:
     index: int              # index of V_c in the (sorted) input
 
     @property
+    def relative_prominence(self) -> float:
+        """:attr:`prominence` / |:attr:`value`| [-] (inf for a peak of value 0)."""
+        return self.prominence / abs(self.value) if self.value != 0.0 else float("inf")
+
+    @property
+    def weak(self) -> bool:
+        """True if the peak stands less than :data:`WEAK_PEAK` of its height above its higher foot."""
+        return self.relative_prominence < WEAK_PEAK
+
+    @property
     def halfwidths(self) -> tuple:
         """(V_c - V_low, V_high - V_c) of :attr:`range` [km/h]."""
         return (self.speed - self.range[0], self.range[1] - self.speed)
 
     def to_dict(self) -> dict:
         return {"speed_kmh": self.speed, "value": self.value, "prominence": self.prominence,
+                "relative_prominence": self.relative_prominence if self.value != 0.0 else None, "weak": self.weak,
                 "feet": list(self.feet), "range_kmh": list(self.range),
                 "half_range_kmh": list(self.half_range), "halfwidths_kmh": list(self.halfwidths)}
 
@@ -122,6 +137,15 @@ def dominant_peak(speeds, y) -> Peak | None:
     interior local maximum (monotonic or flat curve)."""
     ranked = find_peaks_ranked(speeds, y)
     return ranked[0] if ranked else None
+
+
+def weak_peak_note(peak: Peak | float | None) -> str:
+    """' (a weak peak: only X % above the curve on either side)' for a :attr:`Peak.weak` peak (or a
+    :attr:`Peak.relative_prominence` below :data:`WEAK_PEAK`), else '' (plain text, for the front ends)."""
+    rel = peak.relative_prominence if isinstance(peak, Peak) else peak
+    if rel is None or not rel < WEAK_PEAK:
+        return ""
+    return f" (a weak peak: only {100 * rel:.2g} % above the curve on either side)"
 
 
 def refinement_speeds(speeds, peak_speed: float, step: float = 1.0) -> list[float]:

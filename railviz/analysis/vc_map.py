@@ -227,7 +227,9 @@ def periodic_curve(model, speeds, step: float | None = 1.0, workers: int = 1) ->
     [km/h] or None, "n": steady states, "loss": the linear contact force falls below zero
     somewhere, "unsettled": the speeds [km/h] whose ring stayed short of rest at its bounds (the
     track's waves reach round it: next to no damping; :data:`railviz.periodic.solve.RING_REST`),
-    "others": (:func:`other_peaks` of z_sl, of delta_dyn)}."""
+    "relative_prominence": (of the coarse curve's dominant z_sl peak, of its delta_dyn peak; None
+    without one: :attr:`railviz.analysis.critical.Peak.relative_prominence`), "others":
+    (:func:`other_peaks` of z_sl, of delta_dyn)}."""
     from railviz.periodic.curve import steady_states
     from railviz.periodic.solve import RING_REST, steady_state
 
@@ -247,9 +249,10 @@ def periodic_curve(model, speeds, step: float | None = 1.0, workers: int = 1) ->
         for v, (s, _w) in zip(speeds, steady_states(model, speeds, workers)):
             memo[round(float(v), 6)] = row(round(float(v), 6), s)
     rows = [at(v) for v in speeds]
-    out = []
+    out, strength = [], []
     for key in CURVE_KEYS:
         ranked = sw._ranked(rows, key)
+        strength.append(ranked[0].relative_prominence if ranked else None)
         if not ranked:
             out.append(None)
             continue
@@ -261,16 +264,18 @@ def periodic_curve(model, speeds, step: float | None = 1.0, workers: int = 1) ->
     return {"rows": [memo[v] for v in sorted(memo)], "vc": out[0], "vc_delta": out[1], "n": len(memo),
             "loss": any(r["loss"] for r in memo.values()),
             "unsettled": [v for v in sorted(memo) if memo[v]["unsettled"]],
+            "relative_prominence": tuple(strength),
             "others": tuple(other_peaks(rows, k) for k in CURVE_KEYS)}
 
 
 def periodic_point(model, speeds, step: float | None = 1.0) -> tuple:
     """(V_c from z_sl, V_c from delta_dyn [km/h] or None each, number of steady states, contact
-    loss anywhere, (other peaks of z_sl, of delta_dyn), the ring short of rest anywhere) of one
+    loss anywhere, (other peaks of z_sl, of delta_dyn), the ring short of rest anywhere, the two
+    peaks' relative prominences) of one
     :class:`~railviz.periodic.solve.PeriodicModel` over ``speeds`` [km/h]: :func:`periodic_curve`
     on one thread."""
     c = periodic_curve(model, speeds, step)
-    return c["vc"], c["vc_delta"], c["n"], c["loss"], c["others"], bool(c["unsettled"])
+    return c["vc"], c["vc_delta"], c["n"], c["loss"], c["others"], bool(c["unsettled"]), c["relative_prominence"]
 
 
 # -- planning: everything checked before anything runs -------------------------------------------
@@ -364,7 +369,8 @@ def run_map(plan: MapPlan, *, workers=None, progress=None, cache=True, cache_dir
     nx = len(plan.x.values)
     notes = []
     if plan.method == "periodic":
-        vz, vd, n_eval, loss, others, unsettled, workers_used, pool_used = _run_periodic(plan, workers, progress, grid)
+        vz, vd, n_eval, loss, others, unsettled, strength, workers_used, pool_used = _run_periodic(
+            plan, workers, progress, grid)
         if scheduler is not None or pool is not None:
             notes.append(f"{'scheduler' if scheduler is not None else 'pool'} is not used by the periodic method: "
                          f"it runs here on {workers_used} threads")
@@ -389,6 +395,9 @@ def run_map(plan: MapPlan, *, workers=None, progress=None, cache=True, cache_dir
         n_eval = batch.n_cached + batch.n_computed
         workers_used, pool_used = batch.workers, batch.pool
         notes += results[0].warnings if results else []
+        strength = [tuple(p.relative_prominence if p else None for p in (r.peak_z_sl, r.peak_delta_dyn))
+                    for r in results]
+    notes += weak_notes(strength)
 
     def rows(v):
         return [list(v[j * nx:(j + 1) * nx]) for j in range(len(plan.y.values))]
@@ -397,6 +406,20 @@ def run_map(plan: MapPlan, *, workers=None, progress=None, cache=True, cache_dir
                      rows(vd), plan.method, time.perf_counter() - t0, plan.x.unit, plan.y.unit,
                      (_own(plan.base, plan.x), _own(plan.base, plan.y)), list(plan.speeds), n_eval, workers_used,
                      pool_used, rows(loss), notes, rows([o[0] for o in others]), rows([o[1] for o in others]))
+
+
+def weak_notes(strength) -> list[str]:
+    """The map's notes on weak peaks (:data:`railviz.analysis.critical.WEAK_PEAK`): ``strength`` one
+    (z_sl, delta_dyn) pair of relative prominences (None: no peak) per point."""
+    from railviz.analysis.critical import WEAK_PEAK
+
+    out = []
+    for k, name in enumerate(("z_sl", "delta_dyn")):
+        weak = sum(1 for s in strength if s[k] is not None and s[k] < WEAK_PEAK)
+        if weak:
+            out.append(f"at {weak} of {len(strength)} points the {name} peak that gives V_c is weak (less than "
+                       f"{100 * WEAK_PEAK:g} % above the curve on either side): the curve is nearly flat there")
+    return out
 
 
 def _run_periodic(plan: MapPlan, workers, progress, grid=None):
@@ -426,7 +449,7 @@ def _run_periodic(plan: MapPlan, workers, progress, grid=None):
             with ThreadPoolExecutor(workers) as ex:
                 got = list(ex.map(one, plan.scenarios))
     return ([g[0] for g in got], [g[1] for g in got], sum(g[2] for g in got), [g[3] for g in got],
-            [g[4] for g in got], [g[5] for g in got], workers, "threads")
+            [g[4] for g in got], [g[5] for g in got], [g[6] for g in got], workers, "threads")
 
 
 def vc_map(scenario, x, y, speeds=None, *, method="periodic", workers=None, progress=None, refine=True,

@@ -54,6 +54,18 @@ def unit_of(p: param.Parameter) -> str:
     return getattr(p, "unit", "-")
 
 
+def describe_key(key: str) -> str:
+    """A scenario key's words for a figure: its declaration's doc without the unit ('track.pad_stiffness'
+    -> 'Rail pad stiffness k_p'), or the key itself if it has none or is not a scenario key."""
+    try:
+        section, name = resolve_key(key)
+    except ScenarioError:
+        return str(key)
+    p = SECTIONS[section].param[name]
+    doc = (p.doc or "").split(" [", 1)[0].strip()
+    return doc or f"{section}.{name}"
+
+
 def allowed(p: param.Parameter) -> str:
     """What a parameter accepts, in words: its kind, bounds and unit (from its declaration)."""
     if isinstance(p, param.Selector):

@@ -21,6 +21,7 @@ from concurrent.futures import wait
 import panel as pn
 import param
 
+from railviz.analysis.critical import weak_peak_note
 from railviz.analysis.sweep import SweepResult, paper_speeds, sweep
 from railviz.dashboard import runtime
 from railviz.dashboard.jobs import JobRegistry
@@ -75,8 +76,10 @@ def sweep_job(scenario, speeds, refine, pin: bool = False):
 def sweep_status(res: SweepResult, pred: SweepPrediction | None = None) -> str:
     """One line (Markdown): V_c from z_sl and delta_dyn, the range, the prediction, the run counts."""
     vc, vd = res.critical_speed_kmh, res.critical_speed_delta_kmh
-    parts = [f"**V_c from z_sl: {vc:.0f} km/h**" if vc else "z_sl(V) has no interior peak in this range",
-             f"from δ_dyn: {vd:.0f} km/h" if vd else "δ_dyn(V) has no interior peak"]
+    parts = [f"**V_c from z_sl: {vc:.0f} km/h**{weak_peak_note(res.peak_z_sl)}" if vc
+             else "z_sl(V) has no interior peak in this range",
+             f"from δ_dyn: {vd:.0f} km/h{weak_peak_note(res.peak_delta_dyn)}" if vd
+             else "δ_dyn(V) has no interior peak"]
     if res.critical_range_kmh:
         parts.append("critical range {:.0f}–{:.0f} km/h".format(*res.critical_range_kmh))
     if pred is not None:
@@ -196,6 +199,7 @@ class CriticalSpeedView(pn.viewable.Viewer):
         # the sweep's curves faded, not the figure: the periodic curve on it follows the settings
         self.figure.set_dimmed(self.stale)
         self.plots.styles = dimmed(False)
+        self.status.styles = dimmed(self.stale)   # its V_c line too: the earlier settings' numbers, under the notice
         self.periodic.set_sweep(self.result, self.stale)
         show(self.notice, self.stale)            # CSS, not `visible` (a layout of the whole page): runtime.show
         if self.stale:

@@ -47,7 +47,8 @@ class PeriodicCurve:
     with speed_kmh, z_sl_mm [mm], delta_dyn, contact_loss), V_c from z_sl (``vc``) and from
     delta_dyn (``vc_delta``) [km/h] or None, or ``not_periodic``: why the track has none;
     ``unsettled``: the speeds [km/h] where the track's waves still reached round the longest ring
-    (next to no damping: the curve there is approximate)."""
+    (next to no damping: the curve there is approximate); ``relative_prominence``: of each V_c's
+    peak (z_sl, delta_dyn; None without one: :attr:`railviz.analysis.critical.Peak.relative_prominence`)."""
 
     rows: tuple = ()
     vc: float | None = None
@@ -56,6 +57,7 @@ class PeriodicCurve:
     wall_s: float = 0.0
     n_states: int = 0
     unsettled: tuple = ()
+    relative_prominence: tuple = (None, None)
 
     @property
     def loss_speeds(self) -> list[float]:
@@ -90,7 +92,8 @@ def compute_curve(inputs: dict) -> PeriodicCurve:
     c = periodic_curve(periodic_model(sc, **LIVE), list(LIVE_SPEEDS), 1.0, LIVE_WORKERS)
     rows = tuple({"speed_kmh": r["speed_kmh"], "z_sl_mm": r["z_sl_mm"], "delta_dyn": r["delta_dyn"],
                   "contact_loss": bool(r["loss"])} for r in c["rows"])
-    return PeriodicCurve(rows, c["vc"], c["vc_delta"], "", time.perf_counter() - t0, c["n"], tuple(c["unsettled"]))
+    return PeriodicCurve(rows, c["vc"], c["vc_delta"], "", time.perf_counter() - t0, c["n"], tuple(c["unsettled"]),
+                         c["relative_prominence"])
 
 
 def not_periodic_reason(variation: str) -> str:

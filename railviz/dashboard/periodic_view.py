@@ -24,8 +24,10 @@ import panel as pn
 import param
 from panel.io.document import hold
 
+from railviz.analysis.critical import weak_peak_note
 from railviz.dashboard.jobs import HANDOVER_GRACE_S, LIVE, LIVE_FIRST_S
 from railviz.dashboard.periodic import (
+    LIVE_SPEEDS,
     LIVE_TIMEOUT_S,
     NOT_MAP,
     NOT_PERIODIC,
@@ -225,14 +227,17 @@ class PeriodicView(pn.viewable.Viewer):
             if rjob is not None and not rjob.finished and in_server():
                 rjob.future.add_done_callback(on_session(lambda *_a, j=self._job: j is self._job and self._vc_text()))
 
-        def kmh(v):
-            return "no peak in 40–450 km/h" if v is None else f"{v:g} km/h"
+        def part(name, v, rel, first):
+            if v is None:
+                return f"no peak of {name} in {LIVE_SPEEDS[0]:g}–{LIVE_SPEEDS[-1]:g} km/h"
+            return f"{'V_c = ' if first else ''}{v:g} km/h from {name}{weak_peak_note(rel)}"
+        rz, rd = c.relative_prominence
         pred_txt = (f"receptance prediction V = 3.6·l_s·f = {pred.speed_kmh:.0f} km/h" if pred is not None
                     else "receptance prediction V = 3.6·l_s·f: on its way")
         self.vc.object = esc(
-            f"Linear periodic steady state of these settings: V_c = {kmh(c.vc)} from z_sl, {kmh(c.vc_delta)} from "
-            f"δ_dyn · {pred_txt} · {len(c.rows)} speeds, {c.wall_s:.2f} s. It follows the settings; "
-            f"{RAIL_HEAD_NOTE}." + unsettled_note(c.unsettled))
+            f"Linear periodic steady state of these settings: {part('z_sl', c.vc, rz, True)}, "
+            f"{part('δ_dyn', c.vc_delta, rd, c.vc is None)} · {pred_txt} · {len(c.rows)} speeds, {c.wall_s:.2f} s. "
+            f"It follows the settings; {RAIL_HEAD_NOTE}." + unsettled_note(c.unsettled))
 
     # -- where contact is lost ---------------------------------------------------------------------
     def set_sweep(self, res, stale: bool) -> None:
@@ -261,7 +266,7 @@ class PeriodicView(pn.viewable.Viewer):
             self._map_job = job
             self._show_map(job) if job.finished else self.request_map()
         else:
-            self._mark_map("Not computed for these settings: the button computes it (a few seconds).",
+            self._mark_map("Not computed for these settings: the button computes it (a few seconds per car).",
                            self._key_or_none())
 
     def _key_or_none(self):
@@ -286,7 +291,7 @@ class PeriodicView(pn.viewable.Viewer):
             return
         n = map_points()
         self._mark_map(f"Computing the map of V_c over {n} × {n} pad and ballast stiffnesses "
-                       f"(linear periodic steady state, a few seconds)…", key)
+                       f"(linear periodic steady state, a few seconds per car)…", key)
         self.map_progress.value, self.map_progress.visible = 0, True
         if in_server():
             if self._map_poll is None:
@@ -343,7 +348,7 @@ class PeriodicView(pn.viewable.Viewer):
             "changes)" + (". Across a dashed orange edge another peak of the curve governs: two peaks of comparable "
                           "prominence trade places there (the hover lists each point's next peaks)"
                           if any(p.changes.data["x0"] for p in self.map_panels) else "")
-            + "".join(f" ⚠ {w[:1].upper()}{w[1:]}." for w in res.warnings))
+            + "".join(f". ⚠ {w[:1].upper()}{w[1:]}" for w in res.warnings) + ".")
 
     def _move_marker(self, *_):
         x, y = own_point(self.model.inputs())

@@ -21,6 +21,7 @@ import numpy as np
 from bokeh.layouts import row
 from bokeh.models import ColorBar, ColumnDataSource, Label, Legend, LegendItem, LinearColorMapper, Range1d
 
+from railviz.config.scenario import describe_key
 from railviz.figures.common import fig, hover, save_html
 
 PALETTE = "Viridis256"
@@ -53,7 +54,7 @@ class MapPanel:
         name = "delta" if delta else "z_sl"
         title = "V_c from δ_dyn(V) [km/h]" if delta else "V_c from z_sl(V) [km/h]"
         (x_unit, self.x_scale), (y_unit, self.y_scale) = display_unit(res.x_unit), display_unit(res.y_unit)
-        x_name, y_name = f"{res.x_key} [{x_unit}]", f"{res.y_key} [{y_unit}]"
+        x_name, y_name = f"{describe_key(res.x_key)} [{x_unit}]", f"{describe_key(res.y_key)} [{y_unit}]"
         self.figure = p = fig(f"({'b' if delta else 'a'}) {res.scenario}: {title}, {_method(res)}",
                               x_name, y_name, height=height)
         x, y = np.asarray(res.x, float) / self.x_scale, np.asarray(res.y, float) / self.y_scale

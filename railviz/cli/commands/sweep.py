@@ -182,11 +182,17 @@ def soil_kw(args) -> dict:
 
 
 def _line(r) -> str:
+    from railviz.analysis.critical import weak_peak_note
+
     cr = r.critical_range_kmh
     rng = f"[{cr[0]:.0f}, {cr[1]:.0f}]" if cr else "-"
     vc, vd = r.critical_speed_kmh, r.critical_speed_delta_kmh
-    return (f"critical speed {vc if vc is not None else '-'} km/h (z_sl), "
-            f"{vd if vd is not None else '-'} km/h (delta_dyn); range {rng} km/h")
+
+    def label(name, peak):                      # "(z_sl)" or "(z_sl, a weak peak: only ... side)"
+        note = weak_peak_note(peak).strip()
+        return f"({name}, {note[1:-1]})" if note else f"({name})"
+    return (f"critical speed {vc if vc is not None else '-'} km/h {label('z_sl', r.peak_z_sl)}, "
+            f"{vd if vd is not None else '-'} km/h {label('delta_dyn', r.peak_delta_dyn)}; range {rng} km/h")
 
 
 def run(args) -> int:
