@@ -76,6 +76,7 @@ def test_a_non_periodic_track_says_so_instead_of_a_curve(view):
     m.track_variation = "soft spot"
     try:
         assert len(_line(view)[0]) == 0 and len(_line(view, "delta_dyn")[0]) == 0   # no curve left
+        assert not view.periodic.lines["z_sl_mm"].legend.items[1].visible             # nor its legend entry
         note = view.periodic.note
         assert note.visible and "non-periodic" in plain(note.object) and "soft spot" in plain(note.object)
         assert "none for these settings" in plain(view.periodic.vc.object)
@@ -83,6 +84,7 @@ def test_a_non_periodic_track_says_so_instead_of_a_curve(view):
     finally:
         m.track_variation = "uniform"
     assert not view.periodic.note.visible and len(_line(view)[0]) >= 42
+    assert view.periodic.lines["z_sl_mm"].legend.items[1].visible
 
 
 def test_the_map_marker_follows_the_sliders_and_the_map_the_other_settings(view, monkeypatch):

@@ -342,7 +342,7 @@ def test_both_methods_on_one_sweep_figure(tmp_path):
         assert f'"sweep-{key}-periodic"' in html and f'"sweep-{key}"' in html
     f = fig.SweepFigure(t, with_scenario=True)
     fig.add_second_method(f.z, p)
-    legend = [r for r in f.z.figure.center if isinstance(r, Legend)][0]
+    legend = [r for r in f.z.figure.above if isinstance(r, Legend)][0]   # above the plot
     labels = [it.label.value for it in legend.items]
     assert labels == ["time-domain runs", "linear periodic steady state"]
     vcs = sorted(s.location for s in f.z.figure.center if type(s).__name__ == "Span" and s.visible)

@@ -75,7 +75,8 @@ class SpeedCurve:
         self.band = BoxAnnotation(fill_color=ACCENT, fill_alpha=0.08, visible=False)
         self.vc = Span(location=0, dimension="height", line_color=ACCENT, line_width=2, visible=False)
         self.vc_label = Label(x=0, y=6, y_units="screen", text="", text_color=ACCENT, text_font_size="11px",
-                              x_offset=4, text_baseline="bottom", visible=False)    # at the foot of the V_c line
+                              x_offset=4, text_baseline="bottom", visible=False,    # at the foot of the V_c line,
+                              background_fill_color="white", background_fill_alpha=0.85)   # legible over a curve
         self.pred = Span(location=0, dimension="height", line_color=PREDICTION_COLOR, line_dash="dashed",
                          line_width=2, visible=False)
         self.cur = Span(location=0, dimension="height", line_color="#555", line_dash="dotted", line_width=2,
@@ -184,18 +185,23 @@ class SecondMethod:
         self.vc = Span(location=0, dimension="height", line_color=PERIODIC_COLOR, line_dash="dashed", line_width=2,
                        visible=False)
         self.vc_label = Label(x=0, y=22, y_units="screen", text="", text_color=PERIODIC_COLOR, text_font_size="11px",
-                              x_offset=4, text_baseline="bottom", visible=False)
+                              x_offset=4, text_baseline="bottom", visible=False, background_fill_color="white",
+                              background_fill_alpha=0.85)
         p.add_layout(self.vc)
         p.add_layout(self.vc_label)
         first = "periodic" if method == "time" else "time"
         self.legend = Legend(items=[LegendItem(label=METHOD_LABELS[first], renderers=curve.renderers[:2]),
                                     LegendItem(label=METHOD_LABELS[method], renderers=[self.line])],
-                             location="top_right", background_fill_alpha=0.7, label_text_font_size="11px")
-        p.add_layout(self.legend)
+                             orientation="horizontal", location="top_left", background_fill_alpha=0.7,
+                             label_text_font_size="11px", margin=0, padding=2)
+        p.add_layout(self.legend, "above")          # above the plot: inside it covered the curves at 380-450 km/h
 
     def update(self, speeds, values, vc: float | None) -> None:
         """Draw the curve (``values`` at ``speeds`` [km/h]) and its V_c [km/h] (None: no peak)."""
         self.source.data = {"x": finite(speeds), "y": finite(values)}
+        shown = len(speeds) > 0
+        if self.legend.items[1].visible != shown:      # no legend entry for a curve that is not drawn
+            self.legend.items[1].visible = shown
         for a in (self.vc, self.vc_label):
             a.visible = vc is not None
         if vc is not None:
