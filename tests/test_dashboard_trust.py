@@ -474,6 +474,10 @@ def test_a_sweep_that_finishes_after_the_settings_changed_is_shown_as_theirs():
     job.progress(3, 3)
     view._check()
     assert view.status.object == "Sweep: 3 of 3 runs done…"
+    from railviz.dashboard.critical import progress_text
+
+    assert progress_text(42, 58, 42, 1.0) == ("Sweep: 42 of 58 runs done (42 speeds, then 16 runs every 1 km/h "
+                                              "around the peaks)…")
     m.pad_stiffness = 100.0                              # ... and the track changed while it runs
     job.future.set_result(_sweep(1.0))
     view._check()                                        # the poll after it finished

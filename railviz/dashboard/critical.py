@@ -89,6 +89,15 @@ def sweep_status(res: SweepResult, pred: SweepPrediction | None = None) -> str:
     return " · ".join(parts)
 
 
+def progress_text(done: int, total: int, n_speeds: int, step=1.0) -> str:
+    """The sweep's progress line: its runs done of its total, which grows once the coarse runs are done
+    by the runs every ``step`` km/h around the peaks (said, so the total changing is not a surprise)."""
+    if total > n_speeds:
+        return (f"Sweep: {done} of {total} runs done ({n_speeds} speeds, then {total - n_speeds} runs every "
+                f"{float(step or 1.0):g} km/h around the peaks)…")
+    return f"Sweep: {done} of {total} runs done…"
+
+
 def aliasing_note(res: SweepResult) -> str:
     """A warning (Markdown) if the sweep's runs are aliased, else ''."""
     if not res.aliased_speeds_kmh and not res.warnings:
@@ -275,7 +284,7 @@ class CriticalSpeedView(pn.viewable.Viewer):
             return
         if job.total:
             self.progress.value = int(round(100 * self.bar_fraction(job)))
-            self.status.object = f"Sweep: {job.done} of {job.total} runs done…"
+            self.status.object = progress_text(job.done, job.total, len(job.key[1]), job.key[2])
         if not job.finished:
             return
         if self._poll is not None:
