@@ -77,7 +77,7 @@ class Controls(pn.viewable.Viewer):
         self.reset_button.on_click(in_one_patch(m.reset))
         # outlined: a "light" button on the white sidebar read as plain text
         self.paper_button = pn.widgets.Button(label="The paper's exact settings (aliased corrugation)",
-                                              color="primary", button_style="outline", **wide)
+                                              color="primary", variant="outline", **wide)
         self.paper_button.on_click(in_one_patch(lambda: m.preset("paper")))
         m.param.watch(self._applies, sorted({key for key, _, _ in APPLIES.values()}))
         self._applies()
