@@ -115,3 +115,24 @@ def test_a_bump_on_a_nearly_flat_curve_is_a_weak_peak():
         if weak:
             assert note == f" (a weak peak: only {100 * p.relative_prominence:.2g} % above the curve on either side)"
     assert weak_peak_note(None) == "" and weak_peak_note(0.5e-2) != "" and weak_peak_note(0.02) == ""
+
+
+def test_a_curve_larger_at_an_end_than_at_its_peak_says_so():
+    """Fig. 3a's falling branch made steep (10 / V): the curve is largest at 40 km/h, the end of the
+    range, and the note says so beside V_c = 145 km/h; where the peak is the largest value there is
+    no note; the notes join into one parenthesis."""
+    from railviz.analysis.critical import higher_end_note, joined_notes, weak_peak_note
+
+    v = np.arange(40.0, 451.0, 5.0)
+    y = 10.0 / v + 0.05 * lorentz(v, 145.0, 8.0)
+    p = dominant_peak(v, y)
+    assert p.speed == 145.0 and y[0] > p.value
+    assert higher_end_note(v, y, p, "z_sl") == (" (z_sl is larger still at 40 km/h, the end of the range: an end is "
+                                                "not a critical speed)")
+    assert higher_end_note(v, y, p.value, "z_sl") == higher_end_note(v, y, p, "z_sl")
+    flat = 0.3 + lorentz(v, 145.0, 8.0)
+    assert higher_end_note(v, flat, dominant_peak(v, flat), "z_sl") == "" and higher_end_note(v, y, None, "z") == ""
+    assert joined_notes(weak_peak_note(0.001), higher_end_note(v, y, p, "z_sl")) == (
+        " (a weak peak: only 0.1 % above the curve on either side; z_sl is larger still at 40 km/h, the end of "
+        "the range: an end is not a critical speed)")
+    assert joined_notes("", "") == ""

@@ -148,6 +148,28 @@ def weak_peak_note(peak: Peak | float | None) -> str:
     return f" (a weak peak: only {100 * rel:.2g} % above the curve on either side)"
 
 
+def higher_end_note(speeds, y, peak: Peak | float | None, name: str) -> str:
+    """' (<name> is larger still at V km/h, the end of the range: an end is not a critical speed)' where
+    the curve y(speeds) (ascending speeds) is largest at an end of the sweep and above ``peak`` (the
+    interior peak that gives V_c, or its value), e.g. a wheel flat's impacts at low speed or a nearly
+    flat curve still rising at the top speed; else '' (plain text)."""
+    y = np.asarray(y, float)
+    if peak is None or y.size == 0:
+        return ""
+    top = peak.value if isinstance(peak, Peak) else float(peak)
+    i = int(np.argmax(y))
+    if i not in (0, y.size - 1) or not y[i] > top:
+        return ""
+    return (f" ({name} is larger still at {float(speeds[i]):g} km/h, the end of the range: an end is not a "
+            f"critical speed)")
+
+
+def joined_notes(*notes: str) -> str:
+    """Notes such as :func:`weak_peak_note`'s ' (a)' and ' (b)' as one: ' (a; b)' ('' if all are empty)."""
+    parts = [n.strip()[1:-1] for n in notes if n]
+    return f" ({'; '.join(parts)})" if parts else ""
+
+
 def refinement_speeds(speeds, peak_speed: float, step: float = 1.0) -> list[float]:
     """Speeds every ``step`` km/h strictly between the sweep speeds that neighbour ``peak_speed``
     (the window where the true maximum of a sampled local maximum must lie), without those

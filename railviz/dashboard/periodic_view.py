@@ -20,11 +20,12 @@ from concurrent.futures import wait
 from contextlib import nullcontext
 from functools import partial
 
+import numpy as np
 import panel as pn
 import param
 from panel.io.document import hold
 
-from railviz.analysis.critical import weak_peak_note
+from railviz.analysis.critical import higher_end_note, joined_notes, weak_peak_note
 from railviz.dashboard.jobs import HANDOVER_GRACE_S, LIVE, LIVE_FIRST_S
 from railviz.dashboard.periodic import (
     LIVE_SPEEDS,
@@ -227,17 +228,21 @@ class PeriodicView(pn.viewable.Viewer):
             if rjob is not None and not rjob.finished and in_server():
                 rjob.future.add_done_callback(on_session(lambda *_a, j=self._job: j is self._job and self._vc_text()))
 
-        def part(name, v, rel, first):
+        speeds = c.column("speed_kmh")
+
+        def part(name, key, v, rel, first):
             if v is None:
                 return f"no peak of {name} in {LIVE_SPEEDS[0]:g}–{LIVE_SPEEDS[-1]:g} km/h"
-            return f"{'V_c = ' if first else ''}{v:g} km/h from {name}{weak_peak_note(rel)}"
+            y = c.column(key)
+            end = higher_end_note(speeds, y, float(y[speeds == v][0]), name) if np.any(speeds == v) else ""
+            return f"{'V_c = ' if first else ''}{v:g} km/h from {name}{joined_notes(weak_peak_note(rel), end)}"
         rz, rd = c.relative_prominence
         pred_txt = (f"receptance prediction V = 3.6·l_s·f = {pred.speed_kmh:.0f} km/h" if pred is not None
                     else "receptance prediction V = 3.6·l_s·f: on its way")
         self.vc.object = esc(
-            f"Linear periodic steady state of these settings: {part('z_sl', c.vc, rz, True)}, "
-            f"{part('δ_dyn', c.vc_delta, rd, c.vc is None)} · {pred_txt} · {len(c.rows)} speeds, {c.wall_s:.2f} s. "
-            f"It follows the settings; {RAIL_HEAD_NOTE}." + unsettled_note(c.unsettled))
+            f"Linear periodic steady state of these settings: {part('z_sl', 'z_sl_mm', c.vc, rz, True)}, "
+            f"{part('δ_dyn', 'delta_dyn', c.vc_delta, rd, c.vc is None)} · {pred_txt} · {len(c.rows)} speeds, "
+            f"{c.wall_s:.2f} s. It follows the settings; {RAIL_HEAD_NOTE}." + unsettled_note(c.unsettled))
 
     # -- where contact is lost ---------------------------------------------------------------------
     def set_sweep(self, res, stale: bool) -> None:
