@@ -15,7 +15,14 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 from railviz.analysis.cache import check_cache_dir
-from railviz.analysis.critical import Peak, find_peaks_ranked, refinement_speeds
+from railviz.analysis.critical import (
+    Peak,
+    find_peaks_ranked,
+    higher_end_note,
+    joined_notes,
+    refinement_speeds,
+    weak_peak_note,
+)
 from railviz.analysis.runner import GROUP, Batch, check_scheduler_address, check_worker_timeout, run_rows
 from railviz.analysis.speeds import paper_speeds  # noqa: F401 - re-exported (railviz.analysis.sweep.paper_speeds)
 from railviz.analysis.speeds import refine_step as _refine_step
@@ -91,6 +98,15 @@ class SweepResult:
     def peak_delta_dyn(self) -> Peak | None:
         """Dominant peak of delta_dyn(V) over all rows, peaks at aliased speeds left out."""
         return _peaks(self.all_rows, self.aliased_speeds_kmh)[1]
+
+    def vc_note(self, key: str, name: str) -> str:
+        """What the front ends say beside the V_c of curve ``key`` ("z_sl_mm" or "delta_dyn", called
+        ``name`` in the text): ' (a weak peak: ...; <name> is larger still at ... km/h, ...)' or ''
+        (:func:`~railviz.analysis.critical.weak_peak_note`, :func:`~railviz.analysis.critical.higher_end_note`)."""
+        peak = self.peak_z_sl if key == "z_sl_mm" else self.peak_delta_dyn
+        rows = sorted(self.all_rows, key=lambda r: r["speed_kmh"])
+        end = higher_end_note([r["speed_kmh"] for r in rows], [r[key] for r in rows], peak, name)
+        return joined_notes(weak_peak_note(peak), end)
 
     @property
     def artefact_peaks_kmh(self) -> dict:

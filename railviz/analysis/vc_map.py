@@ -226,18 +226,18 @@ def periodic_curve(model, speeds, step: float | None = 1.0, workers: int = 1) ->
     speed_kmh, z_sl_mm [mm], delta_dyn, loss), "vc": V_c from z_sl, "vc_delta": from delta_dyn
     [km/h] or None, "n": steady states, "loss": the linear contact force falls below zero
     somewhere, "unsettled": the speeds [km/h] whose ring stayed short of rest at its bounds (the
-    track's waves reach round it: next to no damping; :data:`railviz.periodic.solve.RING_REST`),
+    track's waves reach round it: next to no damping; :attr:`railviz.periodic.solve.SteadyState.unsettled`),
     "relative_prominence": (of the coarse curve's dominant z_sl peak, of its delta_dyn peak; None
     without one: :attr:`railviz.analysis.critical.Peak.relative_prominence`), "others":
     (:func:`other_peaks` of z_sl, of delta_dyn)}."""
     from railviz.periodic.curve import steady_states
-    from railviz.periodic.solve import RING_REST, steady_state
+    from railviz.periodic.solve import steady_state
 
     memo = {}
 
     def row(v, s):
         return {"speed_kmh": v, "z_sl_mm": s.z_sl * 1e3, "delta_dyn": s.delta_dyn, "loss": s.contact_loss,
-                "unsettled": s.info.get("far_side", 0.0) > RING_REST}
+                "unsettled": s.unsettled}
 
     def at(v):
         v = round(float(v), 6)
@@ -266,16 +266,6 @@ def periodic_curve(model, speeds, step: float | None = 1.0, workers: int = 1) ->
             "unsettled": [v for v in sorted(memo) if memo[v]["unsettled"]],
             "relative_prominence": tuple(strength),
             "others": tuple(other_peaks(rows, k) for k in CURVE_KEYS)}
-
-
-def periodic_point(model, speeds, step: float | None = 1.0) -> tuple:
-    """(V_c from z_sl, V_c from delta_dyn [km/h] or None each, number of steady states, contact
-    loss anywhere, (other peaks of z_sl, of delta_dyn), the ring short of rest anywhere, the two
-    peaks' relative prominences) of one
-    :class:`~railviz.periodic.solve.PeriodicModel` over ``speeds`` [km/h]: :func:`periodic_curve`
-    on one thread."""
-    c = periodic_curve(model, speeds, step)
-    return c["vc"], c["vc_delta"], c["n"], c["loss"], c["others"], bool(c["unsettled"]), c["relative_prominence"]
 
 
 # -- planning: everything checked before anything runs -------------------------------------------
@@ -369,8 +359,10 @@ def run_map(plan: MapPlan, *, workers=None, progress=None, cache=True, cache_dir
     nx = len(plan.x.values)
     notes = []
     if plan.method == "periodic":
-        vz, vd, n_eval, loss, others, unsettled, strength, workers_used, pool_used = _run_periodic(
-            plan, workers, progress, grid)
+        curves, workers_used, pool_used = _run_periodic(plan, workers, progress, grid)
+        vz, vd = [c["vc"] for c in curves], [c["vc_delta"] for c in curves]
+        n_eval, loss, others = sum(c["n"] for c in curves), [c["loss"] for c in curves], [c["others"] for c in curves]
+        unsettled, strength = [bool(c["unsettled"]) for c in curves], [c["relative_prominence"] for c in curves]
         if scheduler is not None or pool is not None:
             notes.append(f"{'scheduler' if scheduler is not None else 'pool'} is not used by the periodic method: "
                          f"it runs here on {workers_used} threads")
@@ -423,6 +415,7 @@ def weak_notes(strength) -> list[str]:
 
 
 def _run_periodic(plan: MapPlan, workers, progress, grid=None):
+    """(:func:`periodic_curve` of each grid point, in the plan's order, workers, pool)."""
     from railviz.periodic.curve import default_workers
     from railviz.periodic.solve import FAST, lent_workspace, one_blas_thread, periodic_model
 
@@ -436,7 +429,7 @@ def _run_periodic(plan: MapPlan, workers, progress, grid=None):
         if progress is not None:              # before the point too: a progress that raises (the dashboard's
             progress(done[0], plan.n_points)  # server stopping) ends the map's queued points at once
         with lent_workspace():                # kept between maps (a map's pool threads are new)
-            out = periodic_point(periodic_model(sc, **(FAST if grid is None else grid)), plan.speeds, step)
+            out = periodic_curve(periodic_model(sc, **(FAST if grid is None else grid)), plan.speeds, step)
         done[0] += 1
         if progress is not None:
             progress(done[0], plan.n_points)
@@ -448,8 +441,7 @@ def _run_periodic(plan: MapPlan, workers, progress, grid=None):
         else:
             with ThreadPoolExecutor(workers) as ex:
                 got = list(ex.map(one, plan.scenarios))
-    return ([g[0] for g in got], [g[1] for g in got], sum(g[2] for g in got), [g[3] for g in got],
-            [g[4] for g in got], [g[5] for g in got], [g[6] for g in got], workers, "threads")
+    return got, workers, "threads"
 
 
 def vc_map(scenario, x, y, speeds=None, *, method="periodic", workers=None, progress=None, refine=True,

@@ -21,7 +21,6 @@ from concurrent.futures import wait
 import panel as pn
 import param
 
-from railviz.analysis.critical import higher_end_note, joined_notes, weak_peak_note
 from railviz.analysis.sweep import SweepResult, paper_speeds, sweep
 from railviz.dashboard import runtime
 from railviz.dashboard.jobs import JobRegistry
@@ -76,14 +75,9 @@ def sweep_job(scenario, speeds, refine, pin: bool = False):
 def sweep_status(res: SweepResult, pred: SweepPrediction | None = None) -> str:
     """One line (Markdown): V_c from z_sl and delta_dyn, the range, the prediction, the run counts."""
     vc, vd = res.critical_speed_kmh, res.critical_speed_delta_kmh
-    rows = sorted(res.all_rows, key=lambda r: r["speed_kmh"])
-    v = [r["speed_kmh"] for r in rows]
-
-    def notes(peak, key, name):
-        return joined_notes(weak_peak_note(peak), higher_end_note(v, [r[key] for r in rows], peak, name))
-    parts = [f"**V_c from z_sl: {vc:.0f} km/h**{notes(res.peak_z_sl, 'z_sl_mm', 'z_sl')}" if vc
+    parts = [f"**V_c from z_sl: {vc:.0f} km/h**{res.vc_note('z_sl_mm', 'z_sl')}" if vc
              else "z_sl(V) has no interior peak in this range",
-             f"from δ_dyn: {vd:.0f} km/h{notes(res.peak_delta_dyn, 'delta_dyn', 'δ_dyn')}" if vd
+             f"from δ_dyn: {vd:.0f} km/h{res.vc_note('delta_dyn', 'δ_dyn')}" if vd
              else "δ_dyn(V) has no interior peak"]
     if res.critical_range_kmh:
         parts.append("critical range {:.0f}–{:.0f} km/h".format(*res.critical_range_kmh))

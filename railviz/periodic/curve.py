@@ -16,7 +16,6 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from railviz.periodic.solve import (
-    RING_REST,
     PeriodicError,
     PeriodicModel,
     SteadyState,
@@ -85,10 +84,10 @@ def steady_states(model: PeriodicModel, speeds_kmh, workers: int | None = None, 
 def periodic_rows(scenario, speeds_kmh, workers: int | None = None, progress=None, model: PeriodicModel | None = None,
                   unsettled: list | None = None):
     """Sweep rows of the periodic steady state of ``scenario`` at ``speeds_kmh``; the speeds [km/h]
-    whose ring stayed short of rest at its bounds (``info["far_side"]`` above RING_REST: a track
-    with next to no damping) are added to ``unsettled`` if given."""
+    whose ring stayed short of rest at its bounds (:attr:`SteadyState.unsettled`: a track with next
+    to no damping) are added to ``unsettled`` if given."""
     model = model or periodic_model(scenario)
     states = steady_states(model, speeds_kmh, workers, progress=progress)
     if unsettled is not None:
-        unsettled.extend(round(s.speed * 3.6, 6) for s, _w in states if s.info.get("far_side", 0.0) > RING_REST)
+        unsettled.extend(round(s.speed * 3.6, 6) for s, _w in states if s.unsettled)
     return [row_of(s, w) for s, w in states]

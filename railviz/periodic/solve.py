@@ -334,6 +334,12 @@ class SteadyState:
         return got
 
     @property
+    def unsettled(self) -> bool:
+        """True where the ring stayed short of rest at its bounds (``info["far_side"]`` above
+        :data:`RING_REST`: the track's waves reach round it; a track with next to no damping)."""
+        return self.info.get("far_side", 0.0) > RING_REST
+
+    @property
     def delta_dyn(self) -> float:
         """Annex A's delta_dyn: max R_w/r,3 / R_static."""
         return float(self.force_fine()[WHEEL].max() / self.r_static)

@@ -182,22 +182,15 @@ def soil_kw(args) -> dict:
 
 
 def _line(r) -> str:
-    from railviz.analysis.critical import higher_end_note, joined_notes, weak_peak_note
-
     cr = r.critical_range_kmh
     rng = f"[{cr[0]:.0f}, {cr[1]:.0f}]" if cr else "-"
     vc, vd = r.critical_speed_kmh, r.critical_speed_delta_kmh
-    rows = sorted(r.all_rows, key=lambda row: row["speed_kmh"])
 
-    def label(name, peak):                      # "(z_sl)" or "(z_sl, a weak peak: only ... side)"
-        end = higher_end_note([row["speed_kmh"] for row in rows], [row[KEYS[name]] for row in rows], peak, name)
-        note = joined_notes(weak_peak_note(peak), end).strip()
+    def label(key, name):                       # "(z_sl)" or "(z_sl, a weak peak: only ... side)"
+        note = r.vc_note(key, name).strip()
         return f"({name}, {note[1:-1]})" if note else f"({name})"
-    return (f"critical speed {vc if vc is not None else '-'} km/h {label('z_sl', r.peak_z_sl)}, "
-            f"{vd if vd is not None else '-'} km/h {label('delta_dyn', r.peak_delta_dyn)}; range {rng} km/h")
-
-
-KEYS = {"z_sl": "z_sl_mm", "delta_dyn": "delta_dyn"}   # the rows' key of each curve _line names
+    return (f"critical speed {vc if vc is not None else '-'} km/h {label('z_sl_mm', 'z_sl')}, "
+            f"{vd if vd is not None else '-'} km/h {label('delta_dyn', 'delta_dyn')}; range {rng} km/h")
 
 
 def run(args) -> int:
