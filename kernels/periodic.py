@@ -260,23 +260,6 @@ def contact_samples(q0, n_samples, n_elements, le, phi, EI, kGA, pos, dof, weigh
 
 
 @jit
-def add_block_circulant(out, C):
-    """out[a M + k, b M + l] += C[(k - l) mod M, a, b] for C (M, n_w, n_w): the wheels' time-invariant
-    (vehicle) part of the collocation matrix, wheel by wheel blocks of M instants."""
-    M, nw, _ = C.shape
-    row = np.empty(2 * M - 1)
-    for a in range(nw):
-        for b in range(nw):
-            # row[M - 1 + d] = C[d mod M, a, b] for d = k - l in (-M, M): each block row a slice of it
-            for d in range(-(M - 1), M):
-                row[M - 1 + d] = C[d % M, a, b]
-            for k in range(M):
-                r = out[a * M + k, b * M:(b + 1) * M]
-                for l in range(M):
-                    r[l] += row[M - 1 + k - l]
-
-
-@jit
 def modal_gaps(lam, omega, n_classes, gaps, near):
     """gaps[r, k, p] = 1 / (lam[r, k] - omega_b^2) for the lattice point b = r + n_classes p (0
     beyond the last point, b >= n): the modal sum's weights, the points grouped by Floquet phase
@@ -355,21 +338,22 @@ def modal_support_class(x, r, n_classes, support, k_ref, rows, cols, out):
 
 
 @jit
-def support_chain(theta, omega, ground, pad, ballast, subgrade, shear, sleeper_mass, ballast_mass, k_s, t_s, t_b):
+def support_chain(coupling, omega, ground, pad, ballast, subgrade, shear, sleeper_mass, ballast_mass, k_s, t_s, t_b):
     """The support below the rail's node 0 condensed to one stiffness, for Bloch waves (theta_b,
     omega_b) (railviz.model.bloch.BlochCell.support): pad k_p + i omega c_p, sleeper M_s, ballast
     k_b + i omega c_b, block M_b, below it ground_b (if ``ground`` has n entries, else the
     subgrade k_f + i omega c_f) in parallel with the shear coupling 2 (1 - cos theta) (k_w + i
-    omega c_w).  pad, ballast, subgrade, shear: (k [N/m], c [N s/m]); masses [kg]; theta, omega
-    (n,) [rad, rad/s], ground (n,) or (0,) complex [N/m].  Writes k_s [N/m], t_s = sleeper / w0 and
-    t_b = block / sleeper (n,) complex."""
+    omega c_w).  pad, ballast, subgrade, shear: (k [N/m], c [N s/m]); masses [kg]; ``coupling``
+    = 2 (1 - cos theta_b) [-] and omega (n,) [rad/s] (the caller has the cosines: the lattice's
+    phases repeat every N points), ground (n,) or (0,) complex [N/m].  Writes k_s [N/m], t_s =
+    sleeper / w0 and t_b = block / sleeper (n,) complex."""
     own = ground.shape[0] == 0
     for b in range(omega.shape[0]):
         w = omega[b]
         kp = complex(pad[0], w * pad[1])
         kb = complex(ballast[0], w * ballast[1])
         below = complex(subgrade[0], w * subgrade[1]) if own else ground[b]
-        below += 2.0 * (1.0 - np.cos(theta[b])) * complex(shear[0], w * shear[1])
+        below += coupling[b] * complex(shear[0], w * shear[1])
         d_b = kb + below - w * w * ballast_mass
         d_s = kp + kb - kb * kb / d_b - w * w * sleeper_mass
         k_s[b] = kp - kp * kp / d_s
@@ -378,27 +362,40 @@ def support_chain(theta, omega, ground, pad, ballast, subgrade, shear, sleeper_m
 
 
 @jit
-def collocation_system(A, R_rail, Hc, diagonal, M):
-    """Complete the collocation system A (n_pts + n_w, n_pts + n_w) whose block A[:n_pts, :n_pts]
-    holds the rail's Hill matrix (:func:`hill_rail_matrix`; copied to R_rail (n_pts, n_pts) first):
-    plus the vehicle's circulant (:func:`add_block_circulant`, Hc (M, n_w, n_w) [m/N]) and
-    ``diagonal`` (n_pts,) [m/N]; column n_pts + a = -1 at wheel a's M points (its mean height,
-    free), row n_pts + a = 1 / M there (its mean force = the static load), the corner 0."""
+def collocation_system(af, R_rail, Hc, diagonal, M):
+    """The collocation system A (n_pts + n_w, n_pts + n_w) into ``af`` in Fortran order (af[j, i] =
+    A[i, j], as LAPACK reads it: :func:`kernels.lapack.solve_in_place`): the rail's Hill matrix
+    R_rail (n_pts, n_pts) (:func:`hill_rail_matrix`; read only) plus the vehicle's time-invariant
+    part, its block circulant A[a M + k, b M + l] += Hc[(k - l) mod M, a, b] wheel by wheel (Hc
+    (M, n_w, n_w) [m/N]), and ``diagonal`` (n_pts,) [m/N]; column n_pts + a = -1 at wheel a's M
+    points (its mean height, free), row n_pts + a = 1 / M there (its mean force = the static
+    load), the corner 0."""
     nw = Hc.shape[1]
     n_pts = nw * M
-    for i in range(n_pts):
-        for j in range(n_pts):
-            R_rail[i, j] = A[i, j]
-    add_block_circulant(A[:n_pts, :n_pts], Hc)
-    for i in range(n_pts):
-        A[i, i] += diagonal[i]
-        for b in range(nw):
-            own = i // M == b
-            A[i, n_pts + b] = -1.0 if own else 0.0
-            A[n_pts + b, i] = 1.0 / M if own else 0.0
+    # ext[a, b, M - 1 + d] = Hc[d mod M, a, b] for d = k - l in (-M, M)
+    ext = np.empty((nw, nw, 2 * M - 1))
     for a in range(nw):
         for b in range(nw):
-            A[n_pts + a, n_pts + b] = 0.0
+            for d in range(-(M - 1), M):
+                ext[a, b, M - 1 + d] = Hc[d % M, a, b]
+    for j in range(n_pts):               # column j of A: row j of af, written contiguously
+        b = j // M
+        l = j % M
+        col = af[j]
+        for a in range(nw):
+            e = ext[a, b, M - 1 - l:]
+            for k in range(M):
+                i = a * M + k
+                col[i] = R_rail[i, j] + e[k]
+        col[j] += diagonal[j]
+        for a in range(nw):
+            col[n_pts + a] = 1.0 / M if a == b else 0.0
+    for a in range(nw):
+        col = af[n_pts + a]
+        for i in range(n_pts):
+            col[i] = -1.0 if i // M == a else 0.0
+        for b in range(nw):
+            col[n_pts + b] = 0.0
 
 
 @jit

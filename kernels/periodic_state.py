@@ -22,6 +22,7 @@ import numpy as np
 from rocket_fft import c2r, r2c
 
 from .jit import jit
+from .lapack import solve_in_place
 from .periodic import (
     HILL_RUN,
     bloch_inverse,
@@ -66,6 +67,7 @@ class LatticeWork(NamedTuple):
 
     theta: np.ndarray        # (nh,) Floquet phase of lattice point q, -2 pi q / N [rad]
     omega: np.ndarray        # (nh,) its frequency q omega_0 / N [rad/s]
+    coupling: np.ndarray     # (nh,) the shear coupling's factor 2 (1 - cos theta) [-]
     k_s: np.ndarray          # (nh,) complex: the support at node 0 [N/m]
     t_s: np.ndarray          # (nh,) complex: the sleeper's transfer factor [-]
     t_b: np.ndarray          # (nh,) complex: the block's [-]
@@ -100,8 +102,9 @@ class VehicleArrays(NamedTuple):
 class SteadyWork(NamedTuple):
     """The rest of one steady state's arrays (one set per thread and grid)."""
 
-    A: np.ndarray            # (n_pts + nw, n_pts + nw) the collocation system [m/N]
+    A: np.ndarray            # (n_pts + nw, n_pts + nw) the collocation system in Fortran order (A[j, i] = A_ij) [m/N]
     R_rail: np.ndarray       # (n_pts, n_pts) the rail's Hill matrix [m/N]
+    ipiv: np.ndarray         # (n_pts + nw,) kernels.lapack.PIVOT: the solve's pivots
     Hh: np.ndarray           # ((M - 1) / 2 + 1, nw, nw) complex: the vehicle's wheel receptance [m/N]
     Hc: np.ndarray           # (M, nw, nw) its circulant [m/N]
     rhs: np.ndarray          # (n_pts + nw,)
@@ -157,10 +160,13 @@ def lattice_kernel(speed, bay_length, N, M, bay, ground, w):
     n = N * M
     nh = n // 2 + 1
     step = 2.0 * np.pi * speed / (bay_length * N)
+    for r in range(min(N, nh)):            # theta_q depends on q mod N only: N cosines
+        w.coupling[r] = 2.0 * (1.0 - np.cos(-2.0 * np.pi * r / N))
     for q in range(nh):
         w.theta[q] = -2.0 * np.pi * q / N
         w.omega[q] = step * q
-    support_chain(w.theta, w.omega, ground, bay.pad, bay.ballast, bay.subgrade, bay.shear, bay.sleeper_mass,
+        w.coupling[q] = w.coupling[q % N]
+    support_chain(w.coupling, w.omega, ground, bay.pad, bay.ballast, bay.subgrade, bay.shear, bay.sleeper_mass,
                   bay.ballast_mass, w.k_s, w.t_s, w.t_b)
     modal_inverse(bay.K0, bay.K1, bay.M0, bay.M1, bay.k_ref, bay.lam, bay.P, bay.rows, bay.cols, N, w.theta,
                   w.omega, w.k_s, w.gaps, w.near, w.X, w.ZcT)
@@ -213,8 +219,9 @@ def steady_state_kernel(speed, bay_length, N, M, bay, ground, points, vehicle, l
     fixed at their static loads; then force (nw, M) [N] and rail (nw, M) [m] at t = k T / M, fine
     (nw, up M) the forces trigonometrically interpolated (up = fine.shape[1] / M), and the
     sleeper's and the block's histories (n,) [m] in time order (:func:`lattice_histories_kernel`).
-    lw, sw: workspace (:class:`LatticeWork`, :class:`SteadyWork`).  Returns 0, or 1 if the track
-    is singular at this speed; a singular collocation system raises numpy's LinAlgError."""
+    lw, sw: workspace (:class:`LatticeWork`, :class:`SteadyWork`).  Returns 0, 1 if the track is
+    singular at this speed, or 2 if the collocation system is (LAPACK's dense solve in place:
+    :func:`kernels.lapack.solve_in_place`; a solution that is not finite counts as singular)."""
     status = lattice_kernel(speed, bay_length, N, M, bay, ground, lw)
     if status != 0:
         return status
@@ -222,16 +229,20 @@ def steady_state_kernel(speed, bay_length, N, M, bay, ground, points, vehicle, l
     nh = n // 2 + 1
     nw = force.shape[0]
     n_pts = nw * M
-    A = sw.A
-    hill_rail_matrix(lw.GT, n, M, bay.pair, points.pos, points.dof, points.wgt, A[:n_pts, :n_pts])
+    hill_rail_matrix(lw.GT, n, M, bay.pair, points.pos, points.dof, points.wgt, sw.R_rail)
     vehicle_circulant_kernel(vehicle.K, vehicle.M, vehicle.C, vehicle.wheel_dof, 2.0 * np.pi * speed / bay_length,
                              sw.Hh, sw.Hc)
-    collocation_system(A, sw.R_rail, sw.Hc, points.diagonal, M)
+    collocation_system(sw.A, sw.R_rail, sw.Hc, points.diagonal, M)
+    x = sw.rhs
     for i in range(n_pts):
-        sw.rhs[i] = 0.0
+        x[i] = 0.0
     for a in range(nw):
-        sw.rhs[n_pts + a] = vehicle.static_load[a]
-    x = np.linalg.solve(A, sw.rhs)
+        x[n_pts + a] = vehicle.static_load[a]
+    if solve_in_place(sw.A, x, sw.ipiv) != 0:
+        return 2
+    for i in range(n_pts + nw):
+        if not np.isfinite(x[i]):
+            return 2
     for i in range(n_pts):
         u = points.cloc[i] * x[i]
         for j in range(n_pts):

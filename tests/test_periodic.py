@@ -441,7 +441,7 @@ def test_a_train_agrees_with_its_time_domain_run(simulated):
 def test_lattice_histories_and_the_collocation_system_equal_direct_sums():
     """solve.lattice_histories (kernels lattice_source, history_spectra and the FFTs) against the
     circular convolution summed directly, and kernels.periodic.collocation_system against the
-    system assembled entry by entry (circulant, diagonal, mean heights and forces)."""
+    system assembled entry by entry (circulant, diagonal, mean heights and forces; in Fortran order)."""
     from railviz.periodic.solve import _lattice_source, lattice_histories
     from railviz_kernels.periodic import collocation_system
 
@@ -466,21 +466,44 @@ def test_lattice_histories_and_the_collocation_system_equal_direct_sums():
         np.testing.assert_allclose(h, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
     nw, M = 2, 5
     m = nw * M
-    A0 = rng.standard_normal((m + nw, m + nw))
+    R_rail = rng.standard_normal((m, m))
     Hc, diag = rng.standard_normal((M, nw, nw)), rng.standard_normal(m)
-    A, R_rail = A0.copy(), np.empty((m, m))
-    collocation_system(A, R_rail, Hc, diag, M)
-    ref = np.zeros_like(A0)
+    af, R0 = np.full((m + nw, m + nw), np.nan), R_rail.copy()
+    collocation_system(af, R_rail, Hc, diag, M)
+    ref = np.zeros((m + nw, m + nw))
     for a in range(nw):
         for k in range(M):
             for b in range(nw):
                 for l in range(M):
-                    ref[a * M + k, b * M + l] = A0[a * M + k, b * M + l] + Hc[(k - l) % M, a, b]
+                    ref[a * M + k, b * M + l] = R_rail[a * M + k, b * M + l] + Hc[(k - l) % M, a, b]
                 ref[a * M + k, m + b] = -1.0 * (a == b)
                 ref[m + b, a * M + k] = (a == b) / M
     ref[:m, :m] += np.diag(diag)
-    np.testing.assert_allclose(A, ref, rtol=1e-14, atol=1e-14)
-    np.testing.assert_array_equal(R_rail, A0[:m, :m])
+    np.testing.assert_allclose(af.T, ref, rtol=1e-14, atol=1e-14)     # A in Fortran order: af[j, i] = A[i, j]
+    np.testing.assert_array_equal(R_rail, R0)                          # the Hill matrix is read, not changed
+
+
+def test_the_kernels_dense_solve_in_place_equals_numpys():
+    """kernels.lapack.solve_in_place (LAPACK's dgesv on a system already in Fortran order, no
+    copies) and its fallback (np.linalg.solve) against numpy.linalg.solve on a system the size of
+    a steady state's (4 wheels x 45 instants + 4) with rows of very different scale, as the
+    collocation system's (compliances ~1e-9 m/N beside the mean-force rows' 1 / M); a singular
+    system gives a nonzero status from both."""
+    from railviz_kernels.lapack import PIVOT, solve_fallback, solve_in_place
+
+    rng = np.random.default_rng(11)
+    n = 184
+    A = rng.standard_normal((n, n)) * 1e-9 + np.diag(np.full(n, 1e-8))
+    A[-4:] = rng.standard_normal((4, n)) / 45.0
+    b = rng.standard_normal(n)
+    ref = np.linalg.solve(A, b)
+    for solve in (solve_in_place, solve_fallback):
+        af, x = np.ascontiguousarray(A.T), b.copy()      # af[j, i] = A[i, j]
+        assert solve(af, x, np.empty(n, PIVOT)) == 0
+        np.testing.assert_allclose(x, ref, rtol=1e-9, atol=1e-12 * np.abs(ref).max())
+        singular = np.ascontiguousarray(A.T)
+        singular[5] = 0.0                                  # a zero column of A: an exact zero pivot
+        assert solve(singular, b.copy(), np.empty(n, PIVOT)) != 0
 
 
 def _direct_steady_state(model, speed, ground=None):
@@ -560,12 +583,14 @@ def test_steady_state_equals_the_direct_numpy_sum(case, speeds_kmh):
         F, rail, sleeper, block = _direct_steady_state(model, v / 3.6, ground)
         for got, ref in ((s.force, F), (s.rail_under_wheels, rail), (s.sleeper_deflection, sleeper),
                          (s.block_deflection, block)):
-            np.testing.assert_allclose(got, ref, rtol=0, atol=2e-12 * np.abs(ref).max())     # seen: 3e-13
+            # seen: 3e-13; 2.2e-12 on the soft clay since the kernel takes the shear coupling's cosine of
+            # the phase reduced to one bay (cos(-2 pi (q mod N) / N)) where numpy's takes it of -2 pi q / N
+            np.testing.assert_allclose(got, ref, rtol=0, atol=5e-12 * np.abs(ref).max())
         assert abs(s.delta_dyn / (F[2].max() / model.r_static) - 1) < 0.01      # M instants vs interpolated
         assert s.z_sl == pytest.approx(sleeper.max(), rel=2e-12)
         # the kernel's interpolation of the forces: numpy's zero-padded inverse real FFT
         fine = np.fft.irfft(np.fft.rfft(F, axis=-1), F.shape[1] * UPSAMPLE, axis=-1) * UPSAMPLE
-        np.testing.assert_allclose(s.force_fine(), fine, rtol=0, atol=2e-12 * np.abs(fine).max())
+        np.testing.assert_allclose(s.force_fine(), fine, rtol=0, atol=5e-12 * np.abs(fine).max())       # as above
 
 
 def test_a_curve_on_threads_is_the_curve_on_one_thread_in_the_order_asked():

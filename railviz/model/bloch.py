@@ -87,9 +87,10 @@ class BlochCell:
         theta, omega = np.asarray(theta, float).ravel(), np.asarray(omega, float).ravel()
         g = np.zeros(0, complex) if ground is None else np.asarray(ground(theta, omega), complex).ravel()
         out = np.empty((3, omega.size), complex)
-        support_chain(theta, omega, g, np.asarray(self.pad, float), np.asarray(self.ballast, float),
-                      np.asarray(self.subgrade, float), np.asarray(self.shear, float), float(self.sleeper_mass),
-                      float(self.ballast_mass), out[0], out[1], out[2])
+        support_chain(2.0 * (1.0 - np.cos(theta)), omega, g, np.asarray(self.pad, float),
+                      np.asarray(self.ballast, float), np.asarray(self.subgrade, float),
+                      np.asarray(self.shear, float), float(self.sleeper_mass), float(self.ballast_mass),
+                      out[0], out[1], out[2])
         return out[0], out[1], out[2]
 
     @property

@@ -45,6 +45,7 @@ import contextlib
 import functools
 import math
 import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -56,6 +57,7 @@ from railviz.errors import UserError
 from railviz.model.bloch import BlochCell, bloch_cell
 from railviz.model.coupled import hertz_stiffness
 from railviz.model.vehicle import VehicleModel, assemble_train
+from railviz_kernels.lapack import PIVOT
 from railviz_kernels.periodic import HILL_RUN, contact_samples, hill_rail_matrix, lattice_source, window_ends
 from railviz_kernels.periodic_state import (
     CollocationPoints,
@@ -239,8 +241,31 @@ def periodic_model(scenario, f_max: float = F_MAX_HZ, ring_margin: float = RING_
     bounds the rings :func:`steady_state` lengthens it to (:data:`LIVE`'s are short).  The defaults
     converge z_sl to 0.1 % and delta_dyn to 0.5 % (161 instants: 0.1 %; the force has kinks where
     a wheel passes a rail node, so its maximum converges as 1 / M); :data:`FAST` is coarser.
-    (tests/test_periodic.py::test_grid_converges)"""
+    (tests/test_periodic.py::test_grid_converges).  The last :data:`MAX_MODELS` models are kept by
+    the scenario's values (:meth:`Scenario.digest`) and grid: a curve asked for again (a bench's
+    repeats, a dashboard going back to earlier settings) keeps its grids' collocation points."""
     sc = load_scenario(scenario)
+    key = (sc.digest(), float(f_max), float(ring_margin), int(min_samples), int(max_ring_bays))
+    with _MODELS_LOCK:
+        got = _MODELS.get(key)
+        if got is not None:
+            _MODELS.move_to_end(key)
+            return got
+    got = _new_model(sc, f_max, ring_margin, min_samples, max_ring_bays)
+    with _MODELS_LOCK:
+        _MODELS[key] = got
+        while len(_MODELS) > MAX_MODELS:
+            _MODELS.popitem(last=False)
+    return got
+
+
+MAX_MODELS = 16                  # periodic models kept (a few MB each at most: the bay's modes at each ring)
+_MODELS: OrderedDict = OrderedDict()
+_MODELS_LOCK = threading.Lock()
+
+
+def _new_model(sc: Scenario, f_max, ring_margin, min_samples, max_ring_bays) -> PeriodicModel:
+    """:func:`periodic_model` built afresh."""
     bad = nonuniform_track(sc)
     if bad:
         raise PeriodicError(f"{bad[0]} is not allowed with the periodic steady state: it needs a track that "
@@ -287,11 +312,18 @@ def clear_samples(cell: BlochCell, speed: float, M: int, max_samples: int | None
     manchester1 with 45 instants: the pinned-pinned mode, 914 Hz, shifted up by the wheels;
     tests/test_periodic.py::test_no_spike_where_the_lattice_edge_meets_the_pinned_pinned_mode)."""
     f0 = speed / cell.bay
-    modes = [m.tolist() for m in cell.edge_modes()]      # a few floats: plain Python is quicker here
+    (lo0, hi0), (lo1, hi1) = EDGE_CLEAR
+    at_0, at_pi = _edge_lists(cell)
 
     def clear(m):
-        return not any(lo * f < e < hi * f
-                       for fs, e, (lo, hi) in zip(modes, ((m - 1) / 2 * f0, m / 2 * f0), EDGE_CLEAR) for f in fs)
+        top, edge = (m - 1) / 2 * f0, m / 2 * f0
+        for f in at_0:
+            if lo0 * f < top < hi0 * f:
+                return False
+        for f in at_pi:
+            if lo1 * f < edge < hi1 * f:
+                return False
+        return True
 
     top = max(M, int(max_samples)) if max_samples else 4 * M + 1
     m = M
@@ -471,7 +503,8 @@ def _lattice_work(bay: PeriodicBay, N: int, M: int, work) -> LatticeWork:
     nh = N * M // 2 + 1
     n_out, n_k = bay.rows.size, bay.lam.shape[1]
     n_p = -(-nh // N)
-    return LatticeWork(work("theta", (nh,)), work("omega", (nh,)), work("k_s", (nh,), complex),
+    return LatticeWork(work("theta", (nh,)), work("omega", (nh,)), work("coupling", (nh,)),
+                       work("k_s", (nh,), complex),
                        work("t_s", (nh,), complex), work("t_b", (nh,), complex), work("gaps", (N, n_k, n_p)),
                        work("near", (nh,), bool), work("X", (bay.P.shape[1], n_p)),
                        work("ZcT", (n_out, nh), complex), work("GT", (n_out, N * M + HILL_RUN)))
@@ -614,6 +647,15 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
     return state
 
 
+def _edge_lists(cell: BlochCell) -> tuple[list, list]:
+    """:meth:`BlochCell.edge_modes` as two lists of floats [Hz] (a few: plain Python is quicker
+    with them than NumPy, and they are asked for at every speed), once per cell."""
+    got = cell.cache.get("edge lists")
+    if got is None:
+        got = cell.cache["edge lists"] = tuple(m.tolist() for m in cell.edge_modes())
+    return got
+
+
 def meets_cut_on(cell: BlochCell, speed: float, M: int) -> bool:
     """True where a whole harmonic p f_0 of the lattice (p < M / 2, f_0 = V / l_s) lies within
     :data:`CUT_ON` times one of the rail's lightly damped modes at Floquet phase 0 (its cut-on modes,
@@ -627,7 +669,7 @@ def meets_cut_on(cell: BlochCell, speed: float, M: int) -> bool:
     f0 = speed / cell.bay
     lo, hi = CUT_ON
     top = (M - 1) // 2
-    for mode in cell.edge_modes()[0].tolist():
+    for mode in _edge_lists(cell)[0]:
         p = math.ceil(lo * mode / f0)
         if p <= top and p * f0 < hi * mode:
             return True
@@ -669,6 +711,7 @@ def _steady_work(n_rail: int, nw: int, N: int, M: int, work) -> SteadyWork:
     n, n_pts = N * M, nw * M
     nh = n // 2 + 1
     return SteadyWork(work("A", (n_pts + nw, n_pts + nw)), work("R_rail", (n_pts, n_pts)),
+                      work("ipiv", (n_pts + nw,), PIVOT),
                       work("Hh", ((M - 1) // 2 + 1, nw, nw), complex), work("Hc", (M, nw, nw)),
                       work("rhs", (n_pts + nw,)), work("source", (n_rail, n)), work("S", (n_rail, nh), complex),
                       work("factors", (2, nh), complex), work("H", (2, nh), complex), work("hist", (2, n)),
