@@ -549,6 +549,18 @@ def fake(monkeypatch):
     return calls
 
 
+def synthetic_sweep():
+    """A SweepResult of closed-form rows, 100 to 300 km/h: z_sl (and delta_dyn) peak at 220 km/h."""
+    import numpy as np
+
+    from railviz.analysis.sweep import SweepResult
+
+    v = np.arange(100.0, 301.0, 10.0)
+    z = 0.1 + np.exp(-((v - 220.0) / 20.0) ** 2)            # a peak at 220 km/h
+    rows = [{"speed_kmh": s, "z_sl_mm": y, "delta_dyn": 1 + y} for s, y in zip(v, z)]
+    return SweepResult("aln668", "x", True, rows, aliased_speeds_kmh=[150.0])
+
+
 # -- a served session's document, without a server ---------------------------------------------
 class _SessionContext:
     """Stands for a served session's context (no ``session``: Panel dispatches nothing to a browser)."""

@@ -11,9 +11,9 @@ import re
 import numpy as np
 import pytest
 from bokeh.document import Document
+from conftest import synthetic_sweep
 
 import railviz
-from railviz.analysis.sweep import SweepResult
 from railviz.dashboard.session import SessionModel, paper_scenario
 from railviz.figures.sweep import SweepFigure, SweepPrediction
 from railviz.model.track import sleeper_layout
@@ -32,13 +32,6 @@ def source(doc: Document, name: str):
     src = doc.select_one({"name": name})
     assert src is not None, f"no data source {name!r} in the page"
     return src
-
-
-def synthetic_sweep() -> SweepResult:
-    v = np.arange(100.0, 301.0, 10.0)
-    z = 0.1 + np.exp(-((v - 220.0) / 20.0) ** 2)            # a peak at 220 km/h
-    rows = [{"speed_kmh": s, "z_sl_mm": y, "delta_dyn": 1 + y} for s, y in zip(v, z)]
-    return SweepResult("aln668", "x", True, rows, aliased_speeds_kmh=[150.0])
 
 
 def test_plot_sweep_saves_the_sweep_figure(tmp_path, fake, capsys):
@@ -80,10 +73,12 @@ def test_dashboard_sweep_view_holds_the_sweep_figure():
     before = panes()
     assert before == [] or (before == list(view.figure.figures) and view.periodic.curve is not None)
     src = view.figure.z.source
+    time_entry = view.periodic.lines["z_sl_mm"].legend.items[0]
+    assert not time_entry.visible                            # no time-domain sweep drawn: not in the legend
     res = synthetic_sweep()
     pred = SweepPrediction(245.0, np.array([100.0, 245.0, 300.0]), np.array([0.1, 1.0, 0.2]))
     view.show(res, pred)
-    assert panes() == list(view.figure.figures)
+    assert panes() == list(view.figure.figures) and time_entry.visible
     assert view.figure.z.source is src                       # data streamed into the existing source
     alone = SweepFigure(res, pred)                           # the same builder, outside the dashboard
     for a, b in ((view.figure.z, alone.z), (view.figure.d, alone.d)):
@@ -93,6 +88,25 @@ def test_dashboard_sweep_view_holds_the_sweep_figure():
     assert view.figure.z.vc.location == pytest.approx(220.0)
     view.show(res)                                           # a sweep without a prediction hides it
     assert not view.figure.z.pred.visible and not view.figure.z.frf_axis.visible
+
+
+def test_a_sweep_legend_names_only_the_curves_drawn():
+    """Both methods on one figure: an entry in the legend for each curve drawn, none for a curve that is not
+    (the dashboard draws the live periodic curve before any time-domain sweep; a soft spot has none)."""
+    from railviz.figures.sweep import SecondMethod
+
+    f = SweepFigure()
+    periodic = SecondMethod(f.z, "periodic")
+    time_entry, periodic_entry = periodic.legend.items
+    assert [time_entry.visible, periodic_entry.visible] == [False, False]
+    periodic.update([100.0, 200.0], [0.1, 0.2], None)
+    assert [time_entry.visible, periodic_entry.visible] == [False, True]
+    f.update(synthetic_sweep())
+    assert [time_entry.visible, periodic_entry.visible] == [True, True]
+    periodic.clear()
+    assert [time_entry.visible, periodic_entry.visible] == [True, False]
+    both = SecondMethod(SweepFigure(synthetic_sweep()).d, "periodic")     # built on a sweep drawn (save_both)
+    assert both.legend.items[0].visible
 
 
 def test_dashboard_export_uses_the_builders():

@@ -55,6 +55,13 @@ def scenario_tag(res) -> str:
     return f"{tag}, {METHOD_LABELS['periodic']}" if getattr(res, "method", "time") == "periodic" else tag
 
 
+def show_entry(item: LegendItem, drawn: bool) -> None:
+    """A legend entry is shown only while its curve is drawn (set only when it changes: each change is
+    sent to the browser)."""
+    if item.visible != drawn:
+        item.visible = drawn
+
+
 class SpeedCurve:
     """One row key of a sweep (``z_sl_mm`` or ``delta_dyn``) against V; built once, updated."""
 
@@ -97,6 +104,7 @@ class SpeedCurve:
         self._fade += [(m, a, getattr(m, a)) for m, a in ((self.band, "fill_alpha"), (self.vc, "line_alpha"),
                                                           (self.vc_label, "text_alpha"), (self.pred, "line_alpha"))]
         self.dimmed = False
+        self.legend_items: list[LegendItem] = []     # this curve's entries in a legend (SecondMethod's)
 
     def update(self, res, pred: SweepPrediction | None = None, title_prefix: str | None = None) -> None:
         """Show a SweepResult (and a prediction, or none); ``title_prefix`` e.g. '(a) aln668: '."""
@@ -108,6 +116,8 @@ class SpeedCurve:
         self.coarse.data = {"x": v[~fine], "y": y[~fine]}
         self.refined.data = {"x": v[fine], "y": y[fine]}
         self.aliased.data = {"x": finite(res.aliased_speeds_kmh)}
+        for item in self.legend_items:
+            show_entry(item, len(v) > 0)
         peak = getattr(res, self._peak)
         for a in (self.vc, self.vc_label, self.band):
             a.visible = peak is not None
@@ -190,8 +200,12 @@ class SecondMethod:
         p.add_layout(self.vc)
         p.add_layout(self.vc_label)
         first = "periodic" if method == "time" else "time"
-        self.legend = Legend(items=[LegendItem(label=METHOD_LABELS[first], renderers=curve.renderers[:2]),
-                                    LegendItem(label=METHOD_LABELS[method], renderers=[self.line])],
+        # an entry only while its curve is drawn (this one's: update; the first method's: SpeedCurve.update; the
+        # dashboard's live periodic curve is drawn before any time-domain sweep)
+        own = LegendItem(label=METHOD_LABELS[first], renderers=curve.renderers[:2],
+                         visible=len(curve.source.data["x"]) > 0)
+        curve.legend_items.append(own)
+        self.legend = Legend(items=[own, LegendItem(label=METHOD_LABELS[method], renderers=[self.line], visible=False)],
                              orientation="horizontal", location="top_left", background_fill_alpha=0.7,
                              label_text_font_size="11px", margin=0, padding=2)
         p.add_layout(self.legend, "above")          # above the plot: inside it covered the curves at 380-450 km/h
@@ -199,9 +213,7 @@ class SecondMethod:
     def update(self, speeds, values, vc: float | None) -> None:
         """Draw the curve (``values`` at ``speeds`` [km/h]) and its V_c [km/h] (None: no peak)."""
         self.source.data = {"x": finite(speeds), "y": finite(values)}
-        shown = len(speeds) > 0
-        if self.legend.items[1].visible != shown:      # no legend entry for a curve that is not drawn
-            self.legend.items[1].visible = shown
+        show_entry(self.legend.items[1], len(speeds) > 0)
         for a in (self.vc, self.vc_label):
             a.visible = vc is not None
         if vc is not None:
