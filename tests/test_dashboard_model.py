@@ -76,7 +76,7 @@ def test_invalid_value_keeps_the_last_good_result_and_reports(model):
     assert model.dt == 6e-5 and "in effect: 6e-5 s" in msgs[0]
     # inputs the schema refuses (above its 1e-3 s) fail the run with a message; the last good result stays
     assert not model.finish(_outcome(SessionModel.compute, dict(model.inputs(), dt=5e-3)))
-    assert "settings.dt" in model.error and "0.005" in model.error
+    assert "“Time step dt” = 0.005" in model.error and "settings." not in model.error   # the control, not the key
     assert model.result is good
     assert not model.finish(_outcome(SessionModel.compute, dict(model.inputs(), speed_kmh=1000.0)))
     assert "speed" in model.error and model.result is good
@@ -246,7 +246,7 @@ def _builds_and_follows_the_model(d, dashboard_receptance):
     assert "Time step dt = 2e-3 s" in d.controls.refused and "1e-6 to 5e-4 s" in d.controls.refused
     assert dt_input.value == "6e-5" and d.model.dt == 6e-5 and d.model.result is good   # the value in effect
     d._finished(None, _outcome(SessionModel.compute, dict(d.model.inputs(), dt=2e-3)))  # a run that fails:
-    assert d.alert.visible and "settings.dt" in d.alert.object and d.model.result is good  # alert, last plots kept
+    assert d.alert.visible and "Time step dt" in d.alert.object and d.model.result is good  # alert, last plots kept
     df = pd.read_csv(d._csv(), comment="#")
     assert len(df) == good.n_steps + 1
     np.testing.assert_allclose(df["F3_kN"], good.contact_force[:, 2] / 1e3, rtol=1e-12)

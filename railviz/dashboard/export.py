@@ -18,7 +18,7 @@ from bokeh.io.doc import patch_curdoc
 from bokeh.models import Div
 
 from railviz.dashboard.safe import esc_html
-from railviz.dashboard.session import SessionModel, format_value, label_parts, not_in_effect, vehicle_label
+from railviz.dashboard.session import SessionModel, format_value, in_words, label_parts, not_in_effect, vehicle_label
 from railviz.figures.common import standalone_html
 from railviz.figures.passage import PassageFigure
 from railviz.figures.receptance import ReceptanceFigure
@@ -103,7 +103,7 @@ def html_file(scenario, result, sweep=None, prediction=None, settings: dict | No
     items.append(_div("<h3>2 · One passage</h3>"))
     if result is not None:
         items.append(_div(esc_html(f"δ_dyn = {result.delta_dyn:.3f}, z_sl = {result.z_sl * 1e3:.3f} mm")
-                          + "".join(f"<p>⚠ {esc_html(w)}</p>" for w in result.warnings)))
+                          + "".join(f"<p>⚠ {esc_html(in_words(w))}</p>" for w in result.warnings)))
         items += PassageFigure(result).figures
     else:
         items.append(_div(f"<p>{esc_html(missing.get('passage', 'not computed for these settings'))}</p>"))
@@ -117,7 +117,7 @@ def html_file(scenario, result, sweep=None, prediction=None, settings: dict | No
         items.append(_div(f"<p>{esc_html(missing.get('receptance', 'not computed for these settings'))}</p>"))
     items.append(_div("<h3>4 · Speed sweep</h3>"))
     if sweep is not None:
-        items += [_div("".join(f"<p>⚠ {esc_html(w)}</p>" for w in sweep.warnings))] if sweep.warnings else []
+        items += [_div("".join(f"<p>⚠ {esc_html(in_words(w))}</p>" for w in sweep.warnings))] if sweep.warnings else []
         items += SweepFigure(sweep, prediction).figures
     else:
         items.append(_div(f"<p>{esc_html(missing.get('sweep', 'no sweep of these settings has been run'))}</p>"))

@@ -14,7 +14,7 @@ from cachetools import LRUCache
 
 from railviz.dashboard.runtime import HIDDEN, dimmed, held, in_server, show, shown, watch_after_curve
 from railviz.dashboard.safe import esc
-from railviz.dashboard.session import SessionModel, describe_changes, describe_placement, vehicle_label
+from railviz.dashboard.session import SessionModel, describe_changes, describe_placement, in_words, vehicle_label
 from railviz.figures.passage import AXES, PassageFigure
 
 # the figures' source data of a run (envelopes, image), computed once for all sessions showing it
@@ -108,7 +108,7 @@ class PassageView(pn.viewable.Viewer):
             notes.append(esc(placed))
         if res.contact_loss:
             notes.append("**The wheels lost contact** at some instant (force 0).")
-        notes += [f"⚠ {esc(w)}" for w in res.warnings]
+        notes += [f"⚠ {esc(in_words(w))}" for w in res.warnings]     # the keys the hints name, in words
         if any(w.startswith("corrugation under-resolved") for w in res.warnings):
             notes.append("⚠ **What you see of the corrugation is an aliasing artefact**: the wheel moves "
                          f"{res.speed_ms * res.dt * 1e3:.1f} mm per time step, so the time step cannot follow a "

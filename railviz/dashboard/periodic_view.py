@@ -50,7 +50,7 @@ from railviz.dashboard.runtime import (
     watch_after_curve,
 )
 from railviz.dashboard.safe import esc
-from railviz.dashboard.session import SessionModel, error_message
+from railviz.dashboard.session import SessionModel, error_message, in_words
 from railviz.figures.sweep import PERIODIC_COLOR, SecondMethod
 from railviz.figures.vc_map import MapPanel
 
@@ -353,7 +353,7 @@ class PeriodicView(pn.viewable.Viewer):
             "changes)" + (". Across a dashed orange edge another peak of the curve governs: two peaks of comparable "
                           "prominence trade places there (the hover lists each point's next peaks)"
                           if any(p.changes.data["x0"] for p in self.map_panels) else "")
-            + "".join(f". ⚠ {w[:1].upper()}{w[1:]}" for w in res.warnings) + ".")
+            + "".join(f". ⚠ {w[:1].upper()}{w[1:]}" for w in map(in_words, res.warnings)) + ".")
 
     def _move_marker(self, *_):
         x, y = own_point(self.model.inputs())

@@ -38,9 +38,11 @@ import param
 from cachetools import LRUCache
 
 from railviz.config.facts import PAPER_REFERENCE, PAPER_SWEEP_KMH, SMOOTH_RAIL
+from railviz.config.params import SECTIONS
 from railviz.config.scenario import (
     Scenario,
     available_vehicles,
+    describe_key,
     load_scenario,
     parse_points,
     vehicle_label,
@@ -689,12 +691,38 @@ def describe_changes(old: dict | None, new: dict) -> str:
     return ", ".join(out)
 
 
+# the scenario keys the sidebar sets (SessionModel.overrides), by the input that sets each
+SIDEBAR_KEYS = {"track.pad_stiffness": "pad_stiffness", "track.ballast_stiffness": "ballast_stiffness",
+                "settings.corrugation_amplitude": "corrugation_amplitude",
+                "settings.corrugation_wavelength": "corrugation_wavelength", "settings.dt": "dt",
+                "settings.elements_per_bay": "elements_per_bay"}
+_SCENARIO_KEY = re.compile(rf"\b(?:{'|'.join(SECTIONS)})\.[a-z_]+\b")
+
+
+def in_words(text: str) -> str:
+    """A message of the model (plain text) for the page: each scenario key it names in words, the
+    sidebar's label of the control that sets it ('settings.elements_per_bay' -> '“Rail elements per sleeper
+    bay”') or else the key's description ('settings.line_length' -> 'length of the modelled rail'); a word
+    that is no scenario key stays.  The JSON and the CLI keep the keys."""
+    def words(m: re.Match) -> str:
+        key = m.group(0)
+        if key in SIDEBAR_KEYS:
+            return f"“{label_parts(SessionModel.param[SIDEBAR_KEYS[key]].label)[0]}”"
+        said = describe_key(key)
+        if said == key:
+            return key
+        said = said.split(" (", 1)[0]
+        return said[:1].lower() + said[1:] if said[1:2].islower() else said
+    return _SCENARIO_KEY.sub(words, str(text))
+
+
 def error_message(exc: BaseException) -> str:
-    """One line for the user: UserErrors as they are, anything else with its type (plain text:
-    escape it before it reaches anything that renders HTML, see :mod:`railviz.dashboard.safe`)."""
+    """One line for the user: UserErrors as they are, anything else with its type, the scenario keys
+    either names in words (:func:`in_words`; plain text: escape it before it reaches anything that
+    renders HTML, see :mod:`railviz.dashboard.safe`)."""
     if isinstance(exc, UserError):
-        return str(exc)
-    return f"the run failed ({type(exc).__name__}: {exc})"
+        return in_words(str(exc))
+    return in_words(f"the run failed ({type(exc).__name__}: {exc})")
 
 
 class LatestRunner:
