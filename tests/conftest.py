@@ -596,3 +596,26 @@ def next_tick(ticks: list) -> int:
     for fn in due:
         fn()
     return len(due)
+
+
+# -- what a browser makes of a page's figures ------------------------------------------------------------
+def unranged(layout) -> list[str]:
+    """The titles of the figures on ``layout`` (a Panel layout or viewer) that a browser cannot range: a
+    DataRange1d none of whose renderers has data (BokehJS warns "could not set initial ranges")."""
+    from bokeh.models import DataRange1d, GlyphRenderer
+
+    out = []
+    for pane in (layout.__panel__() if hasattr(layout, "__panel__") else layout).select(
+            lambda o: type(o).__name__ == "Bokeh"):
+        p = pane.object
+        glyphs = [r for r in p.renderers if isinstance(r, GlyphRenderer)]
+        for dim, ranges in (("x", {"default": p.x_range, **p.extra_x_ranges}),
+                            ("y", {"default": p.y_range, **p.extra_y_ranges})):
+            for name, rng in ranges.items():
+                if not isinstance(rng, DataRange1d):
+                    continue
+                own = rng.renderers if rng.renderers not in ([], "auto") else \
+                    [g for g in glyphs if getattr(g, f"{dim}_range_name") == name]
+                if not any(len(col) for g in own for col in g.data_source.data.values()):
+                    out.append(p.title.text)
+    return out

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import unranged
 
 pytest.importorskip("panel")
 
@@ -224,9 +225,13 @@ def test_the_ground_view_draws_the_response_curve_for_the_current_track(monkeypa
     assert g.response_figure.wave.visible and g.response_figure.wave.location == pytest.approx(res.critical_speed_kmh)
     assert g.response_figure.sleeper.location == pytest.approx(res.sleeper_passing_critical_speed_kmh)
     assert "From the amplitudes" in plain(g.verdict.object) and "peaks" in plain(g.response_note.object)
+    assert g.response_plot in g.response_box.objects and unranged(g) == []
     g.model.track_variation = "soft spot"               # non-periodic: no curve, said so
     assert g.result.response is None and "non-periodic" in plain(g.response_note.object)
-    assert not g.response_plot.visible
+    # and no figure: left on the page (hidden) with its sources emptied, the browser could not range it
+    assert g.response_plot not in g.response_box.objects and unranged(g) == []
+    g.model.track_variation = "uniform"                 # the curve again (computed before), the figure with it
+    assert g.response_plot in g.response_box.objects and unranged(g) == []
 
 
 def test_the_live_curve_process_gives_the_same_curve_and_a_dead_one_is_replaced():

@@ -114,7 +114,7 @@ def test_a_server_can_leave_the_response_curve_out_for_other_vehicles(monkeypatc
     try:
         g = GroundView(model=SessionModel())             # aln668, not named
         assert calls == [] and g.result.response is None
-        assert g.response_note.object == esc(ground.LEFT_OUT) and not g.response_plot.visible
+        assert g.response_note.object == esc(ground.LEFT_OUT) and g.response_plot not in g.response_box.objects
         monkeypatch.delenv("RAILVIZ_GROUND_RESPONSE")
         g.model.pad_stiffness = 150.0                    # unset: every page's analysis asks for the curve
         assert len(calls) == 1 and g.response_note.object != esc(ground.LEFT_OUT)

@@ -160,6 +160,7 @@ class CriticalSpeedView(pn.viewable.Viewer):
         watch_after_curve(m, self._on_settings, [*DEPENDS, *SWEEP_VIEW])
         self._on_speed()
         self._on_settings()
+        self._periodic_drawn()              # a curve drawn before the watcher (found at once)
 
     # back-compatible names
     @property
@@ -233,8 +234,11 @@ class CriticalSpeedView(pn.viewable.Viewer):
             self._on_settings()
 
     def _periodic_drawn(self, *_):
-        if self.periodic.curve is not None and not self.plots.objects:
-            self.plots.objects = self._panes           # the periodic curve before any sweep
+        # on the page while they draw a curve: the periodic one before any sweep; without either (a
+        # non-periodic track before any sweep) every range of theirs is empty ("could not set initial ranges")
+        drawn = self.result is not None or self.periodic.curve is not None
+        if drawn != bool(self.plots.objects):
+            self.plots.objects = self._panes if drawn else []
 
     def _on_speed(self, *_):
         self.figure.set_speed(self.model.speed_kmh)

@@ -146,7 +146,8 @@ class GroundView(pn.viewable.Viewer):
         self.response_note = pn.pane.Markdown("", css_classes=["rv-ground-response"], sizing_mode="stretch_width",
                                               styles={"color": "#555"})
         self.response_plot = pn.pane.Bokeh(self.response_figure.figure, sizing_mode="stretch_width")
-        # the response figure joins the page with data (an empty one: "could not set initial ranges")
+        # the response figure joins the page with data, and leaves it without (an empty one: "could not set
+        # initial ranges")
         self.response_box = pn.Column(sizing_mode="stretch_width")
         self.results = pn.Column(self.status, self.plot, self.response_note, self.response_box, self.verdict,
                                  sizing_mode="stretch_width")
@@ -262,8 +263,11 @@ class GroundView(pn.viewable.Viewer):
         res = self.result = job.result
         self.shown = self._job_of
         self.figure.update(res)
+        # the response figure is on the page only while it has a curve: hidden (``visible``) with its sources
+        # emptied (a non-periodic track), the browser still ranged it and warned "could not set initial ranges"
+        if res.response is None:
+            self.response_box.objects = []
         self.response_figure.update(res)
-        self.response_plot.visible = res.response is not None
         if res.response is not None and not self.response_box.objects:
             self.response_box.objects = [self.response_plot]
         self.response_note.object = esc(response_note(res, left_out=not response_wanted(self._job_of[0]["vehicle"])))
