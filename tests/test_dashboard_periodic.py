@@ -12,6 +12,7 @@ pytest.importorskip("panel")
 from railviz.analysis.sweep import SweepResult  # noqa: E402
 from railviz.dashboard import periodic as live  # noqa: E402
 from railviz.dashboard.critical import CriticalSpeedView  # noqa: E402
+from railviz.dashboard.runtime import shown  # noqa: E402
 from railviz.dashboard.session import SessionModel  # noqa: E402
 
 
@@ -79,12 +80,12 @@ def test_a_non_periodic_track_says_so_instead_of_a_curve(view):
         assert len(_line(view)[0]) == 0 and len(_line(view, "delta_dyn")[0]) == 0   # no curve left
         assert not view.periodic.lines["z_sl_mm"].legend.items[1].visible             # nor its legend entry
         note = view.periodic.note
-        assert note.visible and "non-periodic" in plain(note.object) and "soft spot" in plain(note.object)
+        assert shown(note) and "non-periodic" in plain(note.object) and "soft spot" in plain(note.object)
         assert "none for these settings" in plain(view.periodic.vc.object)
         assert "No V_c map" in plain(view.periodic.map_status.object)
     finally:
         m.track_variation = "uniform"
-    assert not view.periodic.note.visible and len(_line(view)[0]) >= 42
+    assert not shown(view.periodic.note) and len(_line(view)[0]) >= 42
     assert view.periodic.lines["z_sl_mm"].legend.items[1].visible
 
 
@@ -123,14 +124,14 @@ def test_the_contact_loss_note_names_both_methods(view):
     rows = [{"speed_kmh": s, "z_sl_mm": 0.1, "delta_dyn": 1.1, "contact_loss": s >= 250} for s in v]
     view.periodic.set_sweep(SweepResult("aln668", "x", True, rows), stale=False)
     c = view.periodic.contact
-    assert c.visible and "time-domain runs lose wheel/rail contact at 250, 300 km/h" in plain(c.object)
+    assert shown(c) and "time-domain runs lose wheel/rail contact at 250, 300 km/h" in plain(c.object)
     assert "linearisation" in c.object
     view.periodic.set_sweep(SweepResult("aln668", "x", True, rows), stale=True)
     assert "earlier settings" in plain(c.object)
     note = live.ContactNote(periodic_speeds=[410.0, 420.0])
     assert "linear contact force falls below zero at 410, 420 km/h" in note.text()
     view.periodic.set_sweep(None, stale=False)
-    assert not c.visible            # the default curve keeps contact everywhere
+    assert not shown(c)             # the default curve keeps contact everywhere
     assert view.periodic.curve.loss_speeds == []
 
 

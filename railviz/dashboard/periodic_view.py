@@ -42,11 +42,13 @@ from railviz.dashboard.periodic import (
 from railviz.dashboard.receptance import RECEPTANCES, prediction_for, receptance_job, receptance_key
 from railviz.dashboard.runtime import (
     DEFER_MAX_S,
+    HIDDEN,
     after_curve,
     dimmed,
     in_one_patch,
     in_server,
     on_session,
+    show,
     watch_after_curve,
 )
 from railviz.dashboard.safe import esc
@@ -94,9 +96,12 @@ class PeriodicView(pn.viewable.Viewer):
         self.lines = {"z_sl_mm": SecondMethod(figure.z, "periodic"), "delta_dyn": SecondMethod(figure.d, "periodic")}
         self.vc = pn.pane.Markdown("", css_classes=["rv-periodic-vc"], sizing_mode="stretch_width",
                                    styles={"color": PERIODIC_COLOR})
-        self.note = pn.pane.Alert("", alert_type="warning", visible=False, css_classes=["rv-periodic-note"],
+        # shown and hidden by CSS (runtime.show), not `visible`: the note's `visible` between the curve's data and
+        # its V_c text in one patch made the browser lay the whole page out in between (switched to a soft spot,
+        # it applied the text 0.2-0.4 s after the curve)
+        self.note = pn.pane.Alert("", alert_type="warning", styles=dict(HIDDEN), css_classes=["rv-periodic-note"],
                                   sizing_mode="stretch_width")
-        self.contact = pn.pane.Alert("", alert_type="warning", visible=False, css_classes=["rv-contact-loss"],
+        self.contact = pn.pane.Alert("", alert_type="warning", styles=dict(HIDDEN), css_classes=["rv-contact-loss"],
                                      sizing_mode="stretch_width")
         self.contact_note = ContactNote()
         self.map_status = pn.pane.Markdown("", css_classes=["rv-map-status"], sizing_mode="stretch_width")
@@ -183,12 +188,13 @@ class PeriodicView(pn.viewable.Viewer):
                     line.set_dimmed(True)
 
     def _clear(self, why: str) -> None:
+        self.curve = None                 # first: figures that draw nothing else leave the page (CriticalSpeedView)
+        self.pending = False
         for line in self.lines.values():
             line.clear()
-        self.curve = None
-        self.pending = False
-        self.note.object, self.note.visible = esc(why), True
         self.vc.object = esc("Linear periodic steady state: none for these settings (see the note).")
+        self.note.object = esc(why)
+        show(self.note, True)
         self.contact_note.periodic_speeds = []
         self._contact()
 
@@ -205,15 +211,18 @@ class PeriodicView(pn.viewable.Viewer):
         if c.not_periodic:
             self._clear(c.not_periodic)
             return
-        self.note.visible = False
         speeds = c.column("speed_kmh")
         for key, line in self.lines.items():
             line.update(speeds, c.column(key), c.vc if key == "z_sl_mm" else c.vc_delta)
             line.set_dimmed(False)
-        self.curve, self.curve_key, self.pending = c, job.key, False
+        # its V_c text next to the curve's data in the patch: the watchers of `curve` (the figures joining the
+        # page) after it
+        with param.parameterized.batch_call_watchers(self):
+            self.curve, self.curve_key, self.pending = c, job.key, False
+            self._vc_text()
+        show(self.note, False)
         self.contact_note.periodic_speeds = c.loss_speeds
         self._contact()
-        self._vc_text()
 
     def _vc_text(self, *_):
         c = self.curve
@@ -254,7 +263,8 @@ class PeriodicView(pn.viewable.Viewer):
 
     def _contact(self):
         text = self.contact_note.text()
-        self.contact.object, self.contact.visible = esc(text), bool(text)
+        self.contact.object = esc(text)
+        show(self.contact, bool(text))
 
     # -- the map -------------------------------------------------------------------------------------
     def _map_inputs_changed(self, *_):
