@@ -34,6 +34,8 @@ def test_the_default_page_exports_offline_marks_a_stale_sweep_and_follows_the_co
     * the speed slider: the indicators and the Passage plots change, the URL follows, and what the
       change does at once (the URL, the download names, the Passage dimmed) reaches the page as one
       patch message (one layout of the page, not one per property: benchmarks/periodic_latency.py);
+    * a soft spot and back: the periodic curve and the ground's response figure leave and come back, and
+      no figure is left on the page without data (no "could not set initial ranges");
     * another vehicle: the schematic, the run and the URL follow, and the sweep section says its
       curves are for the earlier settings (a value typed out of range: tests/test_browser_trust.py).
     """
@@ -90,6 +92,18 @@ def test_the_default_page_exports_offline_marks_a_stale_sweep_and_follows_the_co
     assert {"tags", "filename", "styles"} <= {e.get("attr") for e in url_patch}, url_patch
     p.pg.wait_for_timeout(300)
     assert passage.screenshot() != before                      # the plots were redrawn
+
+    # a soft spot and back: the periodic curve and its V_c leave and come back together, as does the ground
+    # section's response figure (left on the page without a curve, the browser could not range it: "could not
+    # set initial ranges", checked at the end)
+    track = p.pg.locator("select", has=p.pg.locator("option", has_text="soft spot"))
+    track.select_option(label="soft spot")
+    p.shows("Linear periodic steady state: none for these settings", timeout_ms=60_000)
+    p.shows("No response curve of the periodic track on this ground", timeout_ms=120_000)
+    track.select_option(label="uniform")
+    p.shows("The periodic track on this layered ground", timeout_ms=120_000)
+    wait_change(p.pg, "rv-periodic-vc", "", contains="V_c = 247 km/h from z_sl")
+    p.pg.wait_for_timeout(1000)
 
     # another vehicle: the schematic, the run and the URL follow; the sweep is the earlier settings'; the
     # live periodic curve and its V_c follow the settings (not stale)
