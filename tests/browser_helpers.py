@@ -38,6 +38,23 @@ SHADOW_TEXT = """(cls) => {
   return Array.from(el.shadowRoot.children).filter(c => c.tagName !== 'STYLE').map(c => c.innerText).join(' ');
 }"""
 
+# every figure's title on the page: its text as the browser draws it, and whether its box lies within the figure's
+TITLE_BOXES = """() => {
+  const out = [], seen = new Set();
+  function walk(v) {
+    if (v == null || seen.has(v)) return;
+    seen.add(v);
+    if (v._range_manager != null && v._title != null) {
+      const t = v.renderer_views.get(v._title).el.getBoundingClientRect(), p = v.el.getBoundingClientRect();
+      out.push({text: v._title.text, fits: t.left >= p.left - 0.5 && t.right <= p.right + 0.5,
+                width: Math.round(t.width), plot: Math.round(p.width)});
+    }
+    for (const k of v.child_views ?? []) walk(k);
+  }
+  for (const root of Bokeh.index) walk(root);
+  return out;
+}"""
+
 
 def skip_reason() -> str | None:
     """Why browser tests cannot run here, or None."""

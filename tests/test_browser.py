@@ -12,7 +12,7 @@ import re
 import time
 
 import pytest
-from browser_helpers import Page, skip_reason, untick_and_click, wait_change
+from browser_helpers import TITLE_BOXES, Page, skip_reason, untick_and_click, wait_change
 from browser_helpers import drag as _drag
 
 pytestmark = pytest.mark.browser
@@ -123,3 +123,29 @@ def test_the_default_page_exports_offline_marks_a_stale_sweep_and_follows_the_co
     assert p.errors() == [], p.console
     assert not [c for c in p.console if "initial ranges" in c or not c.startswith("warning: [bokeh")], p.console
     p.close()
+
+
+def test_a_figures_title_is_broken_into_lines_that_fit_a_phone(browser, tmp_path):
+    """A sweep figure with the title ``railviz plot sweep`` gives it (the dashboard's figures are made alike,
+    figures.common.fig): 390 px wide, its title, wider than the plot, is broken into lines within it (it was
+    cut off where the canvas ends); 1400 px wide it stays one line; the page keeps the title as made."""
+    from conftest import synthetic_sweep
+
+    from railviz.figures.common import save_html
+    from railviz.figures.sweep import SweepFigure
+
+    path = tmp_path / "sweep.html"
+    made = "(a) aln668 (smooth rail): Annex A sleeper deflection z_sl(V)"
+    z = SweepFigure(synthetic_sweep(), with_scenario=True).z.figure
+    assert z.title.text == made
+    save_html([z], path, title="sweep")
+    for width in (390, 1400):
+        p = Page(browser, path.as_uri(), width=width, height=800)
+        p.pg.wait_for_function("() => window.Bokeh && Bokeh.documents.length > 0", timeout=30_000)
+        p.pg.wait_for_timeout(1000)
+        titles = p.pg.evaluate(TITLE_BOXES)
+        assert len(titles) == 1 and titles[0]["fits"], (width, titles)
+        shown = titles[0]["text"]
+        assert shown.replace("\n", " ") == made and ("\n" in shown) == (width == 390), (width, shown)
+        assert p.console == [], p.console
+        p.close()

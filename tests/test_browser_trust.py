@@ -12,7 +12,7 @@ import time
 import urllib.parse
 
 import pytest
-from browser_helpers import READY_S, Page, skip_reason, value
+from browser_helpers import READY_S, TITLE_BOXES, Page, skip_reason, value
 from conftest import HOSTILE_LABEL
 
 pytestmark = pytest.mark.browser
@@ -68,7 +68,8 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
       only ones in its URL; the title and the vehicle select show the label as typed; a value typed
       into the dt box is refused by name, value and range and the last good numbers stay; the
       sidebar leaves the notebook on screen, the page is laid out at the phone's width (a phone's
-      browser, which obeys the page's meta viewport) and is no wider than the phone.
+      browser, which obeys the page's meta viewport) and is no wider than the phone; each figure's
+      title fits its figure.
     """
     from railviz.dashboard.app import URL_KEYS
 
@@ -120,6 +121,8 @@ def test_two_linked_pages_are_independent_sessions_whose_url_is_their_state(dash
     assert box["layout"] == 390, box         # the phone lays the page out at its own width (meta viewport)
     assert box["h"] <= SIDEBAR_VH / 100 * 844 + 1 and SIDEBAR_VH <= 30, box
     assert box["page"] <= 390 and box["title"] <= 390 and box["main"] == "hidden", box
+    titles = b.pg.evaluate(TITLE_BOXES)      # each figure's title in lines within its figure (they were cut off)
+    assert titles and all(t["fits"] for t in titles), [t for t in titles if not t["fits"]]
 
     # A: every setting in the URL, with the speed changed while loading
     want = dict(urllib.parse.parse_qsl(q[1:])) | {"V": "150"}

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from bokeh.embed import file_html
 from bokeh.layouts import column
-from bokeh.models import ColumnDataSource, HoverTool
+from bokeh.models import ColumnDataSource, CustomJS, HoverTool
 from bokeh.plotting import figure
 from bokeh.resources import INLINE
 
@@ -20,12 +20,54 @@ WHEEL_COLORS = ("#7f8c8d", "#2980b9", "#c0392b", "#27ae60")    # wheel 3 (index 
 ACCENT = "#c0392b"
 
 
+# BokehJS draws a title on one line, cut off where its canvas ends (at a phone's 390 px most titles were):
+# in the browser a title is broken into lines that fit the plot's frame, less the toolbar beside it where
+# that leaves the title half the frame (else the toolbar gives way, as it did before); again whenever the
+# frame's width or the title changes.  The lines are the browser's only (not sent back): the title as made
+# here stays the figure's, in Python and in a saved page.
+WRAP_TITLE = r"""
+const t = plot.title, width = plot.inner_width;
+if (t == null || typeof t.text !== "string" || !(width > 0)) return;
+if (t.text !== t._rv_shown) t._rv_text = t.text;           // a new title (made here, or set since)
+const ctx = window._rv_title_ctx ??= document.createElement("canvas").getContext("2d");
+ctx.font = `${t.text_font_style} ${t.text_font_size} ${t.text_font}`;
+const tools = 30 * (plot.toolbar.tools.length + 1);
+const room = width - tools >= width / 2 ? width - tools : width;
+const lines = [];
+for (const part of t._rv_text.split("\n")) {
+  let line = "";
+  for (const word of part.split(" ")) {
+    const longer = line ? `${line} ${word}` : word;
+    if (line && ctx.measureText(longer).width > room) { lines.push(line); line = word; } else line = longer;
+  }
+  lines.push(line);
+}
+const shown = lines.join("\n");
+t._rv_shown = shown;
+if (shown !== t.text) {
+  t.setv({text: shown}, {sync: false});
+  // BokehJS lays a plot out again for its side panels' sizes, not its title's: its view is asked to
+  const cached = plot._rv_view;
+  let view = cached != null && !cached.is_destroyed && cached.model === plot ? cached : null;
+  for (const todo = view == null && window.Bokeh != null ? [...Bokeh.index] : []; todo.length > 0 && view == null;) {
+    const v = todo.pop();
+    if (v.model === plot) view = plot._rv_view = v; else todo.push(...(v.child_views ?? []));
+  }
+  view?.request_layout(true);
+}
+"""
+
+
 def fig(title: str, x_label: str, y_label: str, height: int = 260, **kw):
-    """A figure in the dashboard's style (stretches to the page width)."""
+    """A figure in the dashboard's style (stretches to the page width; its title broken into lines that fit
+    it in the browser, :data:`WRAP_TITLE`)."""
     p = figure(title=title, height=height, sizing_mode="stretch_width", x_axis_label=x_label,
                y_axis_label=y_label, tools="pan,wheel_zoom,box_zoom,reset,save", toolbar_location="above",
                **kw)
     p.title.text_font_size = "13px"
+    wrap = CustomJS(args={"plot": p}, code=WRAP_TITLE)
+    p.js_on_change("inner_width", wrap)
+    p.title.js_on_change("text", wrap)
     p.toolbar.logo = None
     p.background_fill_color = "#fbfbfb"
     p.grid.grid_line_color = "#e6e6e6"
