@@ -147,10 +147,5 @@ def test_a_figures_title_is_broken_into_lines_that_fit_a_phone(browser, tmp_path
         assert len(titles) == 1 and titles[0]["fits"], (width, titles)
         shown = titles[0]["text"]
         assert shown.replace("\n", " ") == made and ("\n" in shown) == (width == 390), (width, shown)
-        errors = p.console
-        if "es-module-shims" in p.pg.content():
-            # Panel, imported into this process by earlier tests, adds its module shim (a relative path) to the
-            # page's resources; `railviz plot`, which never imports Panel, saves the page without it
-            errors = [e for e in errors if e != "error: Failed to load resource: net::ERR_FILE_NOT_FOUND"]
-        assert errors == [], p.console
+        assert p.console == [], p.console
         p.close()

@@ -109,6 +109,30 @@ def test_a_sweep_legend_names_only_the_curves_drawn():
     assert both.legend.items[0].visible
 
 
+def test_a_standalone_page_loads_nothing_from_a_server_even_where_panel_is_loaded():
+    """figures.common.standalone_html (the exported pages, `railviz plot`): in a process that has loaded
+    Panel's extension, as the dashboard's server has, Bokeh's resources list Panel's module shim at a
+    server path ("static/..."), which a page opened from a file cannot load (the browser's console says
+    "Failed to load resource"); the page keeps its inlined BokehJS and its figure and loads nothing else."""
+    pn = pytest.importorskip("panel")
+    from bokeh.embed import file_html
+    from bokeh.resources import INLINE
+
+    from railviz.figures.common import fig, standalone_html
+
+    def figure():
+        p = fig("a figure", "x", "y")
+        p.line([0.0, 1.0], [0.0, 1.0])
+        return p
+
+    pn.extension()
+    raw = file_html(figure(), INLINE, title="raw")
+    assert re.search(r'<script[^>]*src="static/', raw)          # what Panel adds (else this test tests nothing)
+    page = standalone_html([figure()], "page")
+    assert re.findall(r'<script[^>]*\ssrc="([^"]+)"', page) == []
+    assert "a figure" in page and page.count("<script") == raw.count("<script") - 1
+
+
 def test_dashboard_export_uses_the_builders():
     """The dashboard's HTML export holds the schematic, Passage and sweep figures' sources."""
     from railviz.dashboard.export import html_file

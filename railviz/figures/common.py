@@ -6,6 +6,7 @@ Long time records (66 000 steps at 40 km/h) are reduced to a min/max envelope of
 """
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -122,9 +123,15 @@ def hover(p, tooltips, renderers=None):
     p.add_tools(HoverTool(tooltips=tooltips, renderers=renderers or "auto"))
 
 
+# a script a served page loads from its server ("static/..."): in a process that has loaded Panel (the
+# dashboard's server) Bokeh's resources list Panel's module shim so; a page opened from a file has no server
+_SERVER_SCRIPT = re.compile(r'<script[^>]*\ssrc="static/[^"]*"[^>]*>\s*</script>\s*')
+
+
 def standalone_html(models, title: str) -> str:
-    """Bokeh models (figures, Divs) stacked in one page with BokehJS inlined (opens offline)."""
-    return file_html(column(*models, sizing_mode="stretch_width"), INLINE, title=title)
+    """Bokeh models (figures, Divs) stacked in one page with BokehJS inlined (opens offline: without
+    the scripts a served page loads from its server, :data:`_SERVER_SCRIPT`)."""
+    return _SERVER_SCRIPT.sub("", file_html(column(*models, sizing_mode="stretch_width"), INLINE, title=title))
 
 
 def save_html(models, path, title: str) -> None:
