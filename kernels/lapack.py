@@ -14,15 +14,15 @@ from .jit import jit
 
 try:                                   # Numba's binding to SciPy's LAPACK (numba.np.linalg, since 0.30)
     from numba import types
-    from numba.np.linalg import _LAPACK
+    from numba.np.linalg import _LAPACK, F_INT_nptype
 
     _XGESV = _LAPACK().numba_xgesv(types.float64)
+    PIVOT = F_INT_nptype               # the binding's integer (int32 with SciPy's LAPACK)
     HAVE_XGESV = True
 except Exception:                      # pragma: no cover - another Numba
     _XGESV = None
+    PIVOT = np.int32
     HAVE_XGESV = False
-
-PIVOT = np.int32                       # LAPACK's integer (Numba's F_INT)
 
 
 @jit
