@@ -111,9 +111,10 @@ def test_a_sweep_legend_names_only_the_curves_drawn():
 
 def test_a_standalone_page_loads_nothing_from_a_server_even_where_panel_is_loaded():
     """figures.common.standalone_html (the exported pages, `railviz plot`): in a process that has loaded
-    Panel's extension, as the dashboard's server has, Bokeh's resources list Panel's module shim at a
-    server path ("static/..."), which a page opened from a file cannot load (the browser's console says
-    "Failed to load resource"); the page keeps its inlined BokehJS and its figure and loads nothing else."""
+    Panel's extension with Tabulator, as the dashboard's server has, Bokeh's resources list Panel's module
+    shim and Tabulator's scripts and stylesheet at server paths ("static/..."), which a page opened from
+    a file cannot load (the browser's console says "Failed to load resource"); the page keeps its
+    inlined BokehJS and its figure and loads nothing else."""
     pn = pytest.importorskip("panel")
     from bokeh.embed import file_html
     from bokeh.resources import INLINE
@@ -125,12 +126,13 @@ def test_a_standalone_page_loads_nothing_from_a_server_even_where_panel_is_loade
         p.line([0.0, 1.0], [0.0, 1.0])
         return p
 
-    pn.extension()
+    pn.extension("tabulator")                                    # as railviz.dashboard.app
     raw = file_html(figure(), INLINE, title="raw")
-    assert re.search(r'<script[^>]*src="static/', raw)          # what Panel adds (else this test tests nothing)
+    served = re.findall(r'<script[^>]*\ssrc="static/[^"]*"', raw)   # Panel's shim, Tabulator's, and more
+    assert served and re.search(r'<link[^>]*\shref="static/', raw)  # where more of Panel is loaded
     page = standalone_html([figure()], "page")
-    assert re.findall(r'<script[^>]*\ssrc="([^"]+)"', page) == []
-    assert "a figure" in page and page.count("<script") == raw.count("<script") - 1
+    assert re.findall(r'\s(?:src|href)="(static/[^"]*)"', page) == []
+    assert "a figure" in page and page.count("<script") == raw.count("<script") - len(served)
 
 
 def test_dashboard_export_uses_the_builders():
