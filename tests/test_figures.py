@@ -129,7 +129,7 @@ def test_a_standalone_page_loads_nothing_from_a_server_even_where_panel_is_loade
     pn.extension("tabulator")                                    # as railviz.dashboard.app
     raw = file_html(figure(), INLINE, title="raw")
     served = re.findall(r'<script[^>]*\ssrc="static/[^"]*"', raw)   # Panel's shim, Tabulator's, and more
-    assert served and re.search(r'<link[^>]*\shref="static/', raw)  # where more of Panel is loaded
+    assert served                  # where more of Panel is loaded (its stylesheets too, in some processes)
     page = standalone_html([figure()], "page")
     assert re.findall(r'\s(?:src|href)="(static/[^"]*)"', page) == []
     assert "a figure" in page and page.count("<script") == raw.count("<script") - len(served)

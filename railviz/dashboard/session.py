@@ -290,6 +290,14 @@ def not_in_effect(settings: dict, key: str) -> str | None:
 
 
 # -- the settings -----------------------------------------------------------------------------------
+# the scenario values the sidebar sets: key -> (the input that sets it, its display unit in SI; None:
+# passed as it is)
+SIDEBAR_INPUTS = {"track.pad_stiffness": ("pad_stiffness", 1e6), "track.ballast_stiffness": ("ballast_stiffness", 1e6),
+                  "settings.corrugation_amplitude": ("corrugation_amplitude", 1e-3),
+                  "settings.corrugation_wavelength": ("corrugation_wavelength", 1e-3), "settings.dt": ("dt", 1.0),
+                  "settings.elements_per_bay": ("elements_per_bay", None)}
+
+
 class SessionModel(param.Parameterized):
     """One dashboard session: settings (in display units), the last good result and the last error."""
 
@@ -437,14 +445,8 @@ class SessionModel(param.Parameterized):
     @staticmethod
     def overrides(inputs: dict) -> dict:
         """Scenario overrides (SI) for an inputs snapshot."""
-        out = {
-            "track.pad_stiffness": float(inputs["pad_stiffness"]) * 1e6,
-            "track.ballast_stiffness": float(inputs["ballast_stiffness"]) * 1e6,
-            "settings.corrugation_amplitude": float(inputs["corrugation_amplitude"]) * 1e-3,
-            "settings.corrugation_wavelength": float(inputs["corrugation_wavelength"]) * 1e-3,
-            "settings.dt": float(inputs["dt"]),
-            "settings.elements_per_bay": inputs["elements_per_bay"],
-        }
+        out = {key: inputs[name] if scale is None else float(inputs[name]) * scale
+               for key, (name, scale) in SIDEBAR_INPUTS.items()}
         if inputs["smooth"]:
             out.update(SMOOTH_RAIL)
         out.update(placement(inputs))
@@ -692,10 +694,7 @@ def describe_changes(old: dict | None, new: dict) -> str:
 
 
 # the scenario keys the sidebar sets (SessionModel.overrides), by the input that sets each
-SIDEBAR_KEYS = {"track.pad_stiffness": "pad_stiffness", "track.ballast_stiffness": "ballast_stiffness",
-                "settings.corrugation_amplitude": "corrugation_amplitude",
-                "settings.corrugation_wavelength": "corrugation_wavelength", "settings.dt": "dt",
-                "settings.elements_per_bay": "elements_per_bay"}
+SIDEBAR_KEYS = {key: name for key, (name, _scale) in SIDEBAR_INPUTS.items()}
 _SCENARIO_KEY = re.compile(rf"\b(?:{'|'.join(SECTIONS)})\.[a-z_]+\b")
 
 

@@ -126,14 +126,14 @@ def hover(p, tooltips, renderers=None):
 # a script or a stylesheet a served page loads from its server ("static/..."): in a process that has loaded
 # Panel (the dashboard's server) Bokeh's resources list Panel's module shim and its extensions' files so
 # (Tabulator's); a page opened from a file has no server
-_SERVER_SCRIPT = re.compile(r'<script[^>]*\ssrc="static/[^"]*"[^>]*>\s*</script>\s*'
+_SERVER_FILES = re.compile(r'<script[^>]*\ssrc="static/[^"]*"[^>]*>\s*</script>\s*'
                             r'|<link[^>]*\shref="static/[^"]*"[^>]*>\s*')
 
 
 def standalone_html(models, title: str) -> str:
     """Bokeh models (figures, Divs) stacked in one page with BokehJS inlined (opens offline: without
-    the scripts and stylesheets a served page loads from its server, :data:`_SERVER_SCRIPT`)."""
-    return _SERVER_SCRIPT.sub("", file_html(column(*models, sizing_mode="stretch_width"), INLINE, title=title))
+    the scripts and stylesheets a served page loads from its server, :data:`_SERVER_FILES`)."""
+    return _SERVER_FILES.sub("", file_html(column(*models, sizing_mode="stretch_width"), INLINE, title=title))
 
 
 def save_html(models, path, title: str) -> None:

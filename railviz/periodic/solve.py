@@ -45,12 +45,12 @@ import contextlib
 import functools
 import math
 import threading
-from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import ducc0.fft
 import numpy as np
+from cachetools import LRUCache
 
 from railviz.config.scenario import Scenario, load_scenario
 from railviz.errors import UserError
@@ -248,20 +248,16 @@ def periodic_model(scenario, f_max: float = F_MAX_HZ, ring_margin: float = RING_
     key = (sc.digest(), float(f_max), float(ring_margin), int(min_samples), int(max_ring_bays))
     with _MODELS_LOCK:
         got = _MODELS.get(key)
-        if got is not None:
-            _MODELS.move_to_end(key)
-            return got
-    got = _new_model(sc, f_max, ring_margin, min_samples, max_ring_bays)
-    with _MODELS_LOCK:
-        _MODELS[key] = got
-        while len(_MODELS) > MAX_MODELS:
-            _MODELS.popitem(last=False)
+    if got is None:
+        got = _new_model(sc, f_max, ring_margin, min_samples, max_ring_bays)
+        with _MODELS_LOCK:
+            _MODELS[key] = got
     return got
 
 
 MAX_MODELS = 16                  # periodic models kept (a few MB each at most: the bay's modes at each ring)
-_MODELS: OrderedDict = OrderedDict()
-_MODELS_LOCK = threading.Lock()
+_MODELS = LRUCache(maxsize=MAX_MODELS)
+_MODELS_LOCK = threading.Lock()  # cachetools' caches are not thread-safe
 
 
 def _new_model(sc: Scenario, f_max, ring_margin, min_samples, max_ring_bays) -> PeriodicModel:
