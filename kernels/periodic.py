@@ -97,25 +97,85 @@ def bloch_inverse(K0, K1, M0, M1, theta, omega, support, out):
 
 
 @jit
+def coupled_groups(K, M, C, group):
+    """group[i] = the group of DOF i (n,) int64: DOFs i and j are in one group if a chain of nonzero
+    entries of K, M or C (n, n) joins them (the connected parts of a train whose cars are not
+    coupled: each car its own group), numbered from 0 in the order of their first DOF.  Returns
+    the number of groups."""
+    n = K.shape[0]
+    for i in range(n):
+        group[i] = -1
+    todo = np.empty(n, np.int64)
+    n_groups = 0
+    for s in range(n):
+        if group[s] >= 0:
+            continue
+        group[s] = n_groups
+        todo[0] = s
+        top = 1
+        while top > 0:
+            top -= 1
+            i = todo[top]
+            for j in range(n):
+                if group[j] < 0 and (K[i, j] != 0.0 or M[i, j] != 0.0 or C[i, j] != 0.0 or K[j, i] != 0.0
+                                     or M[j, i] != 0.0 or C[j, i] != 0.0):
+                    group[j] = n_groups
+                    todo[top] = j
+                    top += 1
+        n_groups += 1
+    return n_groups
+
+
+@jit
 def wheel_receptance(K, M, C, wheel_dof, omega, out):
     """out[p] = H(omega_p)[wheel_dof][:, wheel_dof], H = (K - omega^2 M + i omega C)^-1: the
     vehicle's receptance between its wheels [m/N].  K, M, C (n, n) real [N/m, kg, N s/m],
-    wheel_dof (n_w,) int64, omega (P,) [rad/s], out (P, n_w, n_w) complex; NaN if singular."""
+    wheel_dof (n_w,) int64, omega (P,) [rad/s], out (P, n_w, n_w) complex.  Inverted group by
+    group (:func:`coupled_groups`: a train's cars, when nothing couples them, each a tenth of
+    the DOFs of five cars: 1/25 of the work of one inversion of the whole); 0 between wheels of
+    different groups, NaN between the wheels of a group whose matrix is singular."""
     n = K.shape[0]
     nw = wheel_dof.shape[0]
-    ar = np.empty((n, n))
-    ai = np.empty((n, n))
-    perm = np.empty(n, np.int64)
+    group = np.empty(n, np.int64)
+    n_groups = coupled_groups(K, M, C, group)
     for p in range(omega.shape[0]):
-        w = omega[p]
-        for i in range(n):
-            for j in range(n):
-                ar[i, j] = K[i, j] - w * w * M[i, j]
-                ai[i, j] = w * C[i, j]
-        ok = _invert(ar, ai, perm)
         for a in range(nw):
             for b in range(nw):
-                out[p, a, b] = complex(ar[wheel_dof[a], wheel_dof[b]], ai[wheel_dof[a], wheel_dof[b]]) if ok else np.nan
+                out[p, a, b] = 0.0
+    dofs = np.empty(n, np.int64)
+    local = np.empty(nw, np.int64)        # wheel a's place among its group's DOFs
+    for g in range(n_groups):
+        m = 0
+        for i in range(n):
+            if group[i] == g:
+                dofs[m] = i
+                m += 1
+        has_wheel = False
+        for a in range(nw):
+            local[a] = -1
+            if group[wheel_dof[a]] == g:
+                has_wheel = True
+                for k in range(m):
+                    if dofs[k] == wheel_dof[a]:
+                        local[a] = k
+        if not has_wheel:
+            continue                      # moves no wheel: no part of their receptance
+        ar = np.empty((m, m))
+        ai = np.empty((m, m))
+        perm = np.empty(m, np.int64)
+        for p in range(omega.shape[0]):
+            w = omega[p]
+            for i in range(m):
+                for j in range(m):
+                    ar[i, j] = K[dofs[i], dofs[j]] - w * w * M[dofs[i], dofs[j]]
+                    ai[i, j] = w * C[dofs[i], dofs[j]]
+            ok = _invert(ar, ai, perm)
+            for a in range(nw):
+                if local[a] < 0:
+                    continue
+                for b in range(nw):
+                    if local[b] >= 0:
+                        out[p, a, b] = complex(ar[local[a], local[b]], ai[local[a], local[b]]) if ok else np.nan
 
 
 HILL_RUN = 16      # the Hill matrix's points a run at most (each run computed as this many: a constant trip count)

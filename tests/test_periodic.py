@@ -186,16 +186,35 @@ def test_the_kernel_kept_by_mirror_symmetry_is_the_whole_kernel(n_e, M):
 
 
 def test_the_vehicles_wheel_receptance_equals_numpys():
-    """kernels.periodic.wheel_receptance against numpy.linalg.solve, a two-car train."""
-    from railviz_kernels.periodic import wheel_receptance
+    """kernels.periodic.wheel_receptance (inverted group by group: a train's cars, when nothing
+    couples them) against numpy.linalg.inv of the whole matrix: one car, two cars, and two cars
+    coupled by a spring and a damper between their bodies (then one group: the cars' wheels move
+    each other)."""
+    from railviz_kernels.periodic import coupled_groups, wheel_receptance
 
-    vm = periodic_model(SC.with_overrides({"consist.cars": 2})).vehicle
     w = 2 * np.pi * np.array([0.7, 13.0, 101.0, 950.0])
-    H = np.empty((w.size, vm.wheel_dof.size, vm.wheel_dof.size), complex)
-    wheel_receptance(vm.K, vm.M, vm.C, np.asarray(vm.wheel_dof, np.int64), w, H)
-    D = vm.K[None] - (w ** 2)[:, None, None] * vm.M[None] + 1j * w[:, None, None] * vm.C[None]
-    ref = np.linalg.inv(D)[:, vm.wheel_dof][:, :, vm.wheel_dof]
-    np.testing.assert_allclose(H, ref, rtol=1e-10, atol=1e-12 * np.abs(ref).max())
+    one = periodic_model(SC).vehicle
+    two = periodic_model(SC.with_overrides({"consist.cars": 2})).vehicle
+    n1 = one.K.shape[0]
+    coupled = [m.copy() for m in (two.K, two.M, two.C)]
+    for m, v in zip(coupled, (5e6, 0.0, 2e4)):          # car 1's body bounce to car 2's (DOF 0 of each car)
+        m[0, 0] += v
+        m[n1, n1] += v
+        m[0, n1] -= v
+        m[n1, 0] -= v
+    cases = [((one.K, one.M, one.C), one.wheel_dof, 1), ((two.K, two.M, two.C), two.wheel_dof, 2),
+             (tuple(coupled), two.wheel_dof, 1)]
+    for (K, M, C), wheels, n_groups in cases:
+        group = np.empty(K.shape[0], np.int64)
+        assert coupled_groups(K, M, C, group) == n_groups
+        wd = np.asarray(wheels, np.int64)
+        H = np.empty((w.size, wd.size, wd.size), complex)
+        wheel_receptance(K, M, C, wd, w, H)
+        D = K[None] - (w ** 2)[:, None, None] * M[None] + 1j * w[:, None, None] * C[None]
+        ref = np.linalg.inv(D)[:, wd][:, :, wd]
+        np.testing.assert_allclose(H, ref, rtol=1e-10, atol=1e-12 * np.abs(ref).max())
+        if n_groups == 1 and wd.size == 8:                    # coupled: car 1's wheels move car 2's
+            assert np.abs(H[:2, :4, 4:]).min() > 1e-6 * np.abs(H[:2]).max()
 
 
 def test_slow_vehicle_deflects_the_sleeper_as_the_dense_static_solve():
