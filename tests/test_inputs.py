@@ -84,6 +84,39 @@ def test_a_scenario_component_that_is_a_device_is_refused(tmp_path):
         railviz.load_scenario(tmp_path / "x.toml")
 
 
+def test_a_scenario_read_again_follows_its_file(tmp_path):
+    """A file's parsed text is kept (config.files.read_user_toml), the file read every time: a file
+    edited at once (the same size, within the file system's time stamp's tick), or swapped for a
+    FIFO or a folder after a read, gives its new values (or is refused), and what one caller
+    changes in its copy is not what the next gets."""
+    path = tmp_path / "s.toml"
+    compose = {k: str(SCENARIO_DIR / v) for k, v in
+               tomllib.loads((SCENARIO_DIR / "aln668.toml").read_text())["compose"].items()}
+    body = "[compose]\n" + "".join(f'{k} = "{v}"\n' for k, v in compose.items())
+    path.write_text(body + "[track]\npad_stiffness = 1.5e8\n")
+    first = railviz.load_scenario(path)
+    assert first.track["pad_stiffness"] == 1.5e8
+    first.track["pad_stiffness"] = 9e9                       # the caller's own copy
+    assert railviz.load_scenario(path).track["pad_stiffness"] == 1.5e8
+    st = path.stat()
+    path.write_text(body + "[track]\npad_stiffness = 2.5e8\n")   # edited: the same size and time stamps
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert railviz.load_scenario(path).track["pad_stiffness"] == 2.5e8
+    os.unlink(path)
+    path.write_text(body + "[track]\npad_stiffness = 4.5e8\n")   # a new inode
+    assert railviz.load_scenario(path).track["pad_stiffness"] == 4.5e8
+    os.unlink(path)
+    os.mkfifo(path)
+    with within(), pytest.raises(UserError) as exc:
+        railviz.load_scenario(path)
+    assert "not a regular file" in one_line(exc)
+    os.unlink(path)
+    path.mkdir()
+    with within(), pytest.raises(UserError) as exc:
+        railviz.load_scenario(path)
+    assert "not a regular file" in one_line(exc)
+
+
 @pytest.mark.parametrize("target", ["fifo", "/dev/zero", "folder", "huge"])
 def test_a_cache_row_that_is_not_a_regular_file_is_recomputed(target, tmp_path, fake):
     sc = railviz.load_scenario("aln668")

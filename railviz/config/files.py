@@ -10,10 +10,14 @@ blocks, and reads at most the limit (a file that grows meanwhile is refused, not
 """
 from __future__ import annotations
 
+import copy
 import errno
 import os
 import stat
+import threading
 import tomllib
+
+from cachetools import LRUCache
 
 from railviz.errors import ScenarioError, UserError, cut
 
@@ -115,16 +119,34 @@ def read_user_text(path, kind: str, label: str | None = None, error=UserError) -
         raise error(f"{label}: not UTF-8 text (byte {exc.start}); a {kind} file is text") from None
 
 
+_PARSED: LRUCache = LRUCache(maxsize=64)   # (kind, a file's text) -> its parsed TOML (read_user_toml)
+_PARSED_LOCK = threading.Lock()
+PARSED_TEXT_MAX = 64 * 1024                # longer texts are parsed every time (not kept)
+
+
 def read_user_toml(path, kind: str, label: str | None = None) -> dict:
-    """A user's TOML file (:func:`read_user_text`), parsed; one-line :class:`ScenarioError` otherwise."""
+    """A user's TOML file (:func:`read_user_text`), parsed; one-line :class:`ScenarioError` otherwise.
+    The file is read (and checked) every time, but a text parsed before is not parsed again (a
+    scenario is loaded several times a sweep: parsing was half of its 1.6 ms); each caller gets
+    its own copy."""
     label = label if label is not None else file_label(path)
     text = read_user_text(path, kind, label, ScenarioError)
+    key = (kind, text) if len(text) <= PARSED_TEXT_MAX else None
+    if key is not None:
+        with _PARSED_LOCK:
+            got = _PARSED.get(key)
+        if got is not None:
+            return copy.deepcopy(got)
     try:
-        return tomllib.loads(text)
+        parsed = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{label}: not valid TOML ({cut(exc, 200)})") from None
     except RecursionError:
         raise ScenarioError(f"{label}: not valid TOML (nested too deeply)") from None
+    if key is not None:
+        with _PARSED_LOCK:
+            _PARSED[key] = copy.deepcopy(parsed)
+    return parsed
 
 
 def check_out_path(path, what: str = "--out") -> str:
