@@ -34,6 +34,7 @@ from .periodic import (
     modal_support_class,
     support_chain,
     wheel_receptance,
+    window_ends,
 )
 
 AXIS0 = np.array([0], np.int64)      # the FFTs' axes (rocket-fft takes them as arrays)
@@ -264,3 +265,31 @@ def steady_state_kernel(speed, bay_length, N, M, bay, ground, points, vehicle, l
     sw.Y[:, :sw.Fk.shape[1]] = sw.Fk
     c2r(sw.Y, fine, AXIS1, False, 1.0 / M, 1)
     return 0
+
+
+CURVE_COLUMNS = ("status", "delta_dyn", "z_sl", "force_max", "force_min", "far_side")
+
+
+@jit
+def curve_kernel(speeds, bay_length, N, M, bay, ground, points, vehicle, r_static, wheel, lw, sw, force, rail, fine,
+                 sleeper, block, out):
+    """The rows of a curve at ``speeds`` (n_s,) [m/s] on one grid (N, M), one kernel call for them all
+    (railviz.periodic.curve.curve_rows: the GIL taken once a call, not once a speed):
+    :func:`steady_state_kernel` at each speed into the workspace (lw, sw, force, rail, fine,
+    sleeper, block: overwritten speed by speed), and out[s] (n_s, 6) = :data:`CURVE_COLUMNS`: its
+    status (0, or as :func:`steady_state_kernel` returns, the rest NaN), delta_dyn = max fine[wheel] /
+    r_static [-], z_sl = max sleeper [m], the interpolated forces' largest and least [N], and the
+    sleeper's far side (:func:`kernels.periodic.window_ends` over M instants [-])."""
+    for s in range(speeds.shape[0]):
+        status = steady_state_kernel(speeds[s], bay_length, N, M, bay, ground, points, vehicle, lw, sw, force, rail,
+                                     fine, sleeper, block)
+        out[s, 0] = status
+        if status != 0:
+            for c in range(1, out.shape[1]):
+                out[s, c] = np.nan
+            continue
+        out[s, 1] = fine[wheel].max() / r_static
+        out[s, 2] = sleeper.max()
+        out[s, 3] = fine.max()
+        out[s, 4] = fine.min()
+        out[s, 5] = window_ends(sleeper, M)

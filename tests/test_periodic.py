@@ -632,6 +632,36 @@ def test_a_curve_on_threads_is_the_curve_on_one_thread_in_the_order_asked():
     assert sorted(d for d, _ in seen) == list(range(1, len(speeds) + 1)) and {t for _, t in seen} == {len(speeds)}
 
 
+@pytest.mark.parametrize("case", ["aln668", "manchester1", "two cars", "light damping", "FAST"])
+def test_the_curves_rows_grid_by_grid_are_the_rows_of_each_steady_state(case):
+    """periodic.curve.curve_rows (the speeds that share a grid in one kernel call, on threads)
+    against row_of of each speed's own steady state (steady_state, one call a speed), value for
+    value: speeds whose grids differ (more instants near 99 km/h, a ring lengthened at the rail's
+    cut-on modes at 290-445 km/h), unsorted, a repeat; on a track with a tenth of the damping the
+    far side of the ring is not at rest at 450 km/h and that speed is solved again on longer rings."""
+    from railviz.periodic.curve import curve_rows, row_of
+    from railviz.periodic.solve import grid_sizes
+
+    light = {f"track.{k}": 0.1 * SC.track[k]
+             for k in ("pad_damping", "ballast_damping", "subgrade_damping", "ballast_shear_damping")}
+    sc = {"manchester1": load_scenario("manchester1"), "two cars": SC.with_overrides({"consist.cars": 2}),
+          "light damping": SC.with_overrides(light)}.get(case, SC)
+    model = periodic_model(sc, **(FAST if case == "FAST" else {}))
+    speeds = [305.0, 99.0, 40.0, 250.0, 305.0, 450.0, 137.0, 360.0, 61.0, 290.0, 445.0, 100.0]
+    unsettled, seen = [], []
+    rows = curve_rows(model, speeds, workers=2, unsettled=unsettled, progress=lambda d, t: seen.append(d))
+    states = [steady_state(model, v / 3.6) for v in speeds]
+    assert len({(s.n_bays, s.n_samples) for s in states}) > 2               # several grids
+    if case == "light damping":                                             # solved again on longer rings
+        assert states[5].n_bays > 2 * grid_sizes(model, 450 / 3.6)[0]
+    for row, state in zip(rows, states):
+        ref = row_of(state, 0.0)
+        assert row.keys() == ref.keys() and row["wall_s"] > 0
+        assert {k: v for k, v in row.items() if k != "wall_s"} == {k: v for k, v in ref.items() if k != "wall_s"}
+    assert unsettled == [round(s.speed * 3.6, 6) for s in states if s.unsettled]
+    assert seen[-1] == len(speeds) and seen == sorted(seen)
+
+
 def test_a_singular_collocation_system_is_a_one_line_periodic_error(monkeypatch):
     """LAPACK's LinAlgError from the kernel's solve (a resonance of the coupled system without
     damping) reaches the caller as the one-line PeriodicError of a singular track, not as numpy's."""

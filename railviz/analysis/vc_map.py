@@ -230,7 +230,7 @@ def periodic_curve(model, speeds, step: float | None = 1.0, workers: int = 1) ->
     "relative_prominence": (of the coarse curve's dominant z_sl peak, of its delta_dyn peak; None
     without one: :attr:`railviz.analysis.critical.Peak.relative_prominence`), "others":
     (:func:`other_peaks` of z_sl, of delta_dyn)}."""
-    from railviz.periodic.curve import steady_states
+    from railviz.periodic.curve import curve_rows
     from railviz.periodic.solve import steady_state
 
     memo = {}
@@ -245,9 +245,11 @@ def periodic_curve(model, speeds, step: float | None = 1.0, workers: int = 1) ->
             memo[v] = row(v, steady_state(model, v / 3.6))
         return memo[v]
 
-    if workers > 1:
-        for v, (s, _w) in zip(speeds, steady_states(model, speeds, workers)):
-            memo[round(float(v), 6)] = row(round(float(v), 6), s)
+    unsettled = []                       # the coarse curve grid by grid (the rows of steady_state's, equal)
+    for v, r in zip(speeds, curve_rows(model, speeds, workers, unsettled=unsettled)):
+        v = round(float(v), 6)
+        memo[v] = {"speed_kmh": v, "z_sl_mm": r["z_sl_mm"], "delta_dyn": r["delta_dyn"], "loss": r["contact_loss"],
+                   "unsettled": r["speed_kmh"] in unsettled}
     rows = [at(v) for v in speeds]
     out, strength = [], []
     for key in CURVE_KEYS:

@@ -16,9 +16,13 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from railviz.periodic.solve import (
+    RING_REST,
     PeriodicError,
     PeriodicModel,
     SteadyState,
+    _singular,
+    curve_on_grid,
+    first_grid,
     lent_workspace,
     one_blas_thread,
     periodic_model,
@@ -26,6 +30,7 @@ from railviz.periodic.solve import (
 )
 
 MAX_PERIODIC_SPEEDS = 20_000
+CHUNK = 8              # speeds a kernel call at most (curve_rows): the threads' shares stay even
 
 
 def row_of(state: SteadyState, wall_s: float) -> dict:
@@ -40,15 +45,44 @@ def default_workers() -> int:
     return max(1, min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, 8))
 
 
-def steady_states(model: PeriodicModel, speeds_kmh, workers: int | None = None, ground=None,
-                  progress=None) -> list[tuple[SteadyState, float]]:
-    """(state, wall [s]) at each speed [km/h], in the given order, on ``workers`` threads."""
+def _checked_speeds(speeds_kmh) -> list[float]:
+    """The speeds [km/h] as floats; a one-line PeriodicError for one that is not a number > 0, or
+    for more than MAX_PERIODIC_SPEEDS."""
     speeds = [float(v) for v in speeds_kmh]
     for v in speeds:
         if not (math.isfinite(v) and v > 0):
             raise PeriodicError(f"speed = {v!r} km/h is not allowed: must be a number > 0")
     if len(speeds) > MAX_PERIODIC_SPEEDS:
         raise PeriodicError(f"{len(speeds):,} speeds: more than {MAX_PERIODIC_SPEEDS:,} in one periodic curve")
+    return speeds
+
+
+def _on_threads(tasks: list, do, workers: int) -> None:
+    """``do(task)`` for each of ``tasks`` (in that order, slowest first) on ``workers`` threads, one
+    BLAS thread each: each thread takes the next task left, so that the threads finish together;
+    one executor task a thread, not a task a speed (a kernel call releases the GIL, and an
+    executor's round trip per speed would take it back as often)."""
+    with one_blas_thread():
+        if workers == 1 or len(tasks) < 2:
+            for t in tasks:
+                do(t)
+            return
+        todo = iter(tasks)             # shared: a list iterator's next is atomic under the GIL
+
+        def drain():
+            with lent_workspace():
+                for t in todo:
+                    do(t)
+
+        with ThreadPoolExecutor(workers) as ex:
+            for f in [ex.submit(drain) for _ in range(min(workers, len(tasks)))]:
+                f.result()
+
+
+def steady_states(model: PeriodicModel, speeds_kmh, workers: int | None = None, ground=None,
+                  progress=None) -> list[tuple[SteadyState, float]]:
+    """(state, wall [s]) at each speed [km/h], in the given order, on ``workers`` threads."""
+    speeds = _checked_speeds(speeds_kmh)
     workers = default_workers() if workers is None else max(1, int(workers))
     done = [0]
 
@@ -61,24 +95,67 @@ def steady_states(model: PeriodicModel, speeds_kmh, workers: int | None = None, 
             progress(done[0], len(speeds))
         return out
 
-    with one_blas_thread():
-        if workers == 1 or len(speeds) < 4:
-            return [one(v) for v in speeds]
-        # each thread takes the slowest (lowest) speed left, so that the threads finish together; one
-        # task a thread, not a task a speed (each steady state is one kernel call that releases the GIL,
-        # and an executor's round trip per speed would take it back as often)
-        todo = iter(np.argsort(speeds).tolist())        # shared: a list iterator's next is atomic under the GIL
-        got = {}
+    got = {}
 
-        def drain():
-            with lent_workspace():
-                for i in todo:
-                    got[i] = one(speeds[i])
-
-        with ThreadPoolExecutor(workers) as ex:
-            for f in [ex.submit(drain) for _ in range(min(workers, len(speeds)))]:
-                f.result()
+    def do(i):
+        got[i] = one(speeds[i])
+    # the slowest (lowest) speeds first; a short curve on this thread
+    _on_threads(np.argsort(speeds).tolist(), do, 1 if len(speeds) < 4 else workers)
     return [got[i] for i in range(len(speeds))]
+
+
+def curve_rows(model: PeriodicModel, speeds_kmh, workers: int | None = None, progress=None,
+               unsettled: list | None = None) -> list[dict]:
+    """The sweep rows (:func:`row_of`) of the steady states at ``speeds_kmh``, in the given order,
+    equal to those of :func:`steady_states` but computed grid by grid: the speeds that share a grid
+    (:func:`railviz.periodic.solve.first_grid`) in kernel calls of up to :data:`CHUNK` speeds
+    (:func:`railviz.periodic.solve.curve_on_grid`: no :class:`SteadyState` for each), the calls on
+    ``workers`` threads, the largest grids first; ``wall_s`` of a row is its share of its call's
+    time.  A speed whose ring's far side is not at rest (:data:`RING_REST`) is solved again on its
+    own, on longer rings (:func:`steady_state_unlimited`).  The speeds [km/h] whose ring stayed
+    short of rest at its bounds are added to ``unsettled`` if given; ``progress(done, total)``
+    after each call."""
+    speeds = _checked_speeds(speeds_kmh)
+    workers = default_workers() if workers is None else max(1, int(workers))
+    nw = model.n_wheels
+    grids: dict = {}
+    for i, v in enumerate(speeds):
+        N, M, _adapt = first_grid(model, v / 3.6)
+        grids.setdefault((N, M), []).append(i)
+    tasks = [(N, M, idx[k:k + CHUNK]) for (N, M), idx in grids.items() for k in range(0, len(idx), CHUNK)]
+    tasks.sort(key=lambda t: -t[0] * t[1] * len(t[2]))
+    got: dict = {}
+    done = [0]
+
+    def do(task):
+        N, M, idx = task
+        t0 = time.perf_counter()
+        out = curve_on_grid(model, np.array([speeds[i] / 3.6 for i in idx]), N, M)
+        wall = (time.perf_counter() - t0) / len(idx)
+        for k, i in enumerate(idx):
+            got[i] = (out[k], wall, M)
+        done[0] += len(idx)
+        if progress is not None:
+            progress(done[0], len(speeds))
+
+    _on_threads(tasks, do, workers)
+    rows = []
+    for i, v in enumerate(speeds):
+        (status, delta_dyn, z_sl, f_max, f_min, far), wall, M = got[i]
+        if status != 0:
+            raise _singular(v / 3.6)
+        if far > RING_REST:                        # the track's waves reach round the ring: longer rings
+            t0 = time.perf_counter()
+            with one_blas_thread():
+                state = steady_state_unlimited(model, v / 3.6)
+            if unsettled is not None and state.unsettled:
+                unsettled.append(round(state.speed * 3.6, 6))
+            rows.append(row_of(state, wall + time.perf_counter() - t0))
+            continue
+        rows.append({"speed_kmh": round(v / 3.6 * 3.6, 6), "delta_dyn": float(delta_dyn), "z_sl_mm": z_sl * 1e3,
+                     "contact_force_max_kN": f_max / 1e3, "contact_force_min_kN": f_min / 1e3,
+                     "contact_loss": bool(f_min < 0.0), "wall_s": float(wall), "n_steps": nw * M})
+    return rows
 
 
 def periodic_rows(scenario, speeds_kmh, workers: int | None = None, progress=None, model: PeriodicModel | None = None,
@@ -87,7 +164,4 @@ def periodic_rows(scenario, speeds_kmh, workers: int | None = None, progress=Non
     whose ring stayed short of rest at its bounds (:attr:`SteadyState.unsettled`: a track with next
     to no damping) are added to ``unsettled`` if given."""
     model = model or periodic_model(scenario)
-    states = steady_states(model, speeds_kmh, workers, progress=progress)
-    if unsettled is not None:
-        unsettled.extend(round(s.speed * 3.6, 6) for s, _w in states if s.unsettled)
-    return [row_of(s, w) for s, w in states]
+    return curve_rows(model, speeds_kmh, workers, progress, unsettled)

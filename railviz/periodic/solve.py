@@ -60,11 +60,13 @@ from railviz.model.vehicle import VehicleModel, assemble_train
 from railviz_kernels.lapack import PIVOT
 from railviz_kernels.periodic import HILL_RUN, contact_samples, hill_rail_matrix, lattice_source, window_ends
 from railviz_kernels.periodic_state import (
+    CURVE_COLUMNS,
     CollocationPoints,
     LatticeWork,
     PeriodicBay,
     SteadyWork,
     VehicleArrays,
+    curve_kernel,
     lattice_histories_kernel,
     lattice_kernel,
     modal_inverse,
@@ -604,6 +606,18 @@ def steady_state(model: PeriodicModel, speed: float, n_bays: int | None = None, 
 def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | None = None,
                            n_samples: int | None = None, ground=None) -> SteadyState:
     """:func:`steady_state` without the BLAS thread limit."""
+    N, M, adapt = first_grid(model, speed, n_bays, n_samples, ground)
+    state = _solve(model, speed, N, M, ground)
+    return ring_at_rest(model, state, adapt, ground)
+
+
+def first_grid(model: PeriodicModel, speed: float, n_bays: int | None = None, n_samples: int | None = None,
+               ground=None) -> tuple[int, int, bool]:
+    """(N, M, adapt): the grid :func:`steady_state_unlimited` solves on first at ``speed`` [m/s]
+    (:func:`grid_sizes`, or ``n_bays``, ``n_samples``; the ring lengthened where a harmonic meets
+    the rail's cut-on modes, :func:`meets_cut_on`), and whether the ring is the grid's own
+    (``adapt``: then lengthened further while its far side is not at rest, :func:`ring_at_rest`).
+    A one-line :class:`PeriodicError` for what cannot be solved."""
     if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
         raise PeriodicError(f"speed = {speed!r} m/s is not allowed: must be a number > 0")
     nw = model.n_wheels
@@ -623,21 +637,28 @@ def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | Non
         raise PeriodicError(f"n_bays = {N} is not allowed: the ring ({N * cell.bay:g} m) must be longer than the "
                             f"train ({model.train_length:g} m)")
     adapt = not n_bays and ground is None          # the grid's own ring, not one asked for or a soil's
-    top = min(MAX_RING_BAYS, model.max_ring_bays)
-
-    def fits(n: int) -> bool:                      # a ring the two rules may go to
-        return n <= top and n * M <= MAX_LATTICE
-
     if adapt and meets_cut_on(cell, speed, M):
         # its Floquet phases closer together: twice the ring and at least CUT_ON_RING_M (a 3-car train's
         # 117 bays were 0.19 % off at 359 km/h, 243 bays 0.00 %)
         longer = _smooth_odd(max(2 * N + 1, math.ceil(CUT_ON_RING_M / cell.bay)))
-        N = longer if fits(longer) else N
-    state = _solve(model, speed, N, M, ground)
+        N = longer if _ring_fits(model, longer, M) else N
+    return N, M, adapt
+
+
+def _ring_fits(model: PeriodicModel, n: int, M: int) -> bool:
+    """A ring of ``n`` bays that the cut-on and far-side rules may go to."""
+    return n <= min(MAX_RING_BAYS, model.max_ring_bays) and n * M <= MAX_LATTICE
+
+
+def ring_at_rest(model: PeriodicModel, state: SteadyState, adapt: bool, ground=None) -> SteadyState:
+    """``state``, or where the track's waves reach round its ring (its far side not at rest within
+    :data:`RING_REST`) and the ring is the grid's own (``adapt``), the steady state on rings
+    doubled until it is (or until the rules' bounds); ``info["far_side"]`` set."""
     far = _unrest(state)
-    while adapt and far > RING_REST and fits(_smooth_odd(2 * N + 1)):
+    N, M = state.n_bays, state.n_samples
+    while adapt and far > RING_REST and _ring_fits(model, _smooth_odd(2 * N + 1), M):
         N = _smooth_odd(2 * N + 1)           # the waves reach around the ring: lengthen it
-        state = _solve(model, speed, N, M, ground)
+        state = _solve(model, state.speed, N, M, ground)
         far = _unrest(state)
     state.info["far_side"] = far             # RING_REST or less unless the doubling stopped at its bounds
     return state
@@ -700,6 +721,27 @@ def _solve(model: PeriodicModel, speed: float, N: int, M: int, ground) -> Steady
     fine.flags.writeable = False
     state._fine[UPSAMPLE] = fine
     return state
+
+
+def curve_on_grid(model: PeriodicModel, speeds: np.ndarray, N: int, M: int) -> np.ndarray:
+    """(n_s, 6) the curve's values at ``speeds`` (n_s,) [m/s] on the grid (N, M) (checked by
+    :func:`first_grid`), one kernel call for them all (:func:`railviz_kernels.periodic_state.
+    curve_kernel`; columns :data:`CURVE_COLUMNS`, a row of NaN after a nonzero status) in this
+    thread's workspace: what a sweep's row needs of each steady state, without a
+    :class:`SteadyState` for each (the Python around one kernel call a speed was 6 % of a curve)."""
+    cell, nw = model.cell, model.n_wheels
+    bay = _bay_arrays(cell, N)
+    co = _collocation(model, N, M)
+    ws = _workspace()
+    lw, sw = ws.kernel_arrays(bay, cell.n_rail, nw, N, M)
+    big = N * M > KEEP_LATTICE
+    work = _fresh if big else ws.get
+    out = np.empty((speeds.size, len(CURVE_COLUMNS)))
+    curve_kernel(np.ascontiguousarray(speeds, float), cell.bay, N, M, bay, _NO_GROUND, co.points,
+                 _vehicle_arrays(model), model.r_static, WHEEL, lw, sw, work("curve F", (nw, M)),
+                 work("curve rail", (nw, M)), work("curve fine", (nw, M * UPSAMPLE)),
+                 work("curve sleeper", (N * M,)), work("curve block", (N * M,)), out)
+    return out
 
 
 def _steady_work(n_rail: int, nw: int, N: int, M: int, work) -> SteadyWork:
