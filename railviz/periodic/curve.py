@@ -104,6 +104,23 @@ def steady_states(model: PeriodicModel, speeds_kmh, workers: int | None = None, 
     return [got[i] for i in range(len(speeds))]
 
 
+def _guided(order: list, grid: list, workers: int) -> list:
+    """Tasks (N, M, [speed indices]) of ``order`` (the speeds' indices, the largest grids first) cut
+    where the grid changes, each as large as the speeds left allow a share of (left / (2 workers),
+    at least 1, at most :data:`CHUNK`; OpenMP's guided schedule): few kernel calls while the queue
+    is long, single speeds at its end, so that the threads finish together."""
+    tasks, k = [], 0
+    while k < len(order):
+        size = max(1, min(CHUNK, math.ceil((len(order) - k) / (2 * workers))))
+        g = grid[order[k]]
+        end = k + 1
+        while end < len(order) and end - k < size and grid[order[end]] == g:
+            end += 1
+        tasks.append((*g, order[k:end]))
+        k = end
+    return tasks
+
+
 def curve_rows(model: PeriodicModel, speeds_kmh, workers: int | None = None, progress=None,
                unsettled: list | None = None) -> list[dict]:
     """The sweep rows (:func:`row_of`) of the steady states at ``speeds_kmh``, in the given order,
@@ -118,12 +135,8 @@ def curve_rows(model: PeriodicModel, speeds_kmh, workers: int | None = None, pro
     speeds = _checked_speeds(speeds_kmh)
     workers = default_workers() if workers is None else max(1, int(workers))
     nw = model.n_wheels
-    grids: dict = {}
-    for i, v in enumerate(speeds):
-        N, M, _adapt = first_grid(model, v / 3.6)
-        grids.setdefault((N, M), []).append(i)
-    tasks = [(N, M, idx[k:k + CHUNK]) for (N, M), idx in grids.items() for k in range(0, len(idx), CHUNK)]
-    tasks.sort(key=lambda t: -t[0] * t[1] * len(t[2]))
+    grid = [first_grid(model, v / 3.6)[:2] for v in speeds]
+    tasks = _guided(sorted(range(len(speeds)), key=lambda i: (-grid[i][0] * grid[i][1], grid[i], i)), grid, workers)
     got: dict = {}
     done = [0]
 
