@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 from bokeh.document import Document
 from bokeh.models import ContourRenderer, HoverTool, Legend
+from guards import within
 
 import railviz
 from railviz.analysis.sweep import SweepResult, paper_speeds
@@ -98,6 +99,19 @@ def test_time_map_cost_is_checked_before_anything_runs():
         plan_map("aln668", f"{PAD}=1e8:3e8:20", f"{BALLAST}=1e8:3e8:20", method="time")
     with pytest.raises(railviz.UserError, match="max_steps"):
         plan_map("aln668", X2, Y2, [240.0, 250.0, 260.0], method="time", max_steps=1000)
+
+
+@pytest.mark.parametrize("call", ["periodic sweep", "time sweep", "time map"])
+def test_a_refinement_step_too_fine_is_refused_before_anything_runs(fake, call):
+    """refine=1e-7 km/h between 5 km/h neighbours would be 1e8 speeds: a CostError at once
+    (before: the list was built, gigabytes and minutes; the time sweep ran its coarse rows first)."""
+    run = {"periodic sweep": lambda: railviz.sweep("aln668", paper_speeds(), method="periodic", refine=1e-7),
+           "time sweep": lambda: railviz.sweep("aln668", paper_speeds(), refine=1e-7, cache=False),
+           "time map": lambda: plan_map("aln668", X2, Y2, method="time", refine=1e-7)}[call]
+    with within(20), pytest.raises(railviz.UserError,
+                                   match=r"refine = 1e-07 km/h gives [0-9,]{11} speeds between .*max_speeds = 2,000"):
+        run()
+    assert fake == []                                     # no time-domain run was made
 
 
 # -- V_c against the periodic sweep ---------------------------------------------------------------

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from railviz.engine.cost import DEFAULT_MAX_SPEEDS, CostError
+
 RANGE_FALL = 0.9   # fraction of each flank's height (peak - foot) that defines the critical range
 # a peak less than this fraction of its own height above its higher foot is *weak*: the curve is nearly
 # flat there and the front ends say so beside its V_c (the paper's V_c peaks stand 8-26 % above their
@@ -170,15 +172,35 @@ def joined_notes(*notes: str) -> str:
     return f" ({'; '.join(parts)})" if parts else ""
 
 
-def refinement_speeds(speeds, peak_speed: float, step: float = 1.0) -> list[float]:
+def _refinement_count(lo: float, hi: float, step: float, max_speeds: int) -> int:
+    """The steps of ``step`` km/h from ``lo`` to ``hi`` [km/h]; more than ``max_speeds`` are a CostError."""
+    n = int(np.floor((hi - lo) / step + 1e-9))
+    if n > max_speeds:
+        raise CostError(f"refine = {step:g} km/h gives {n:,} speeds between {lo:g} and {hi:g} km/h: more than "
+                        f"max_speeds = {max_speeds:,}; use a larger refine step or raise the limit (max_speeds=)")
+    return n
+
+
+def check_refinement(speeds, step: float | None, max_speeds: int = DEFAULT_MAX_SPEEDS) -> None:
+    """Refuse, before anything runs, a refinement ``step`` [km/h] that would put more than
+    ``max_speeds`` speeds between two neighbours of any sweep speed (None: no refinement)."""
+    s = np.asarray(sorted(speeds), float)
+    if step is not None and s.size >= 3:
+        i = int(np.argmax(s[2:] - s[:-2]))
+        _refinement_count(s[i], s[i + 2], step, max_speeds)
+
+
+def refinement_speeds(speeds, peak_speed: float, step: float = 1.0,
+                      max_speeds: int = DEFAULT_MAX_SPEEDS) -> list[float]:
     """Speeds every ``step`` km/h strictly between the sweep speeds that neighbour ``peak_speed``
     (the window where the true maximum of a sampled local maximum must lie), without those
-    already in ``speeds``."""
+    already in ``speeds``.  A window of more than ``max_speeds`` steps is refused before the list
+    is built (a CostError)."""
     s = np.asarray(sorted(speeds), float)
     i = int(np.argmin(np.abs(s - peak_speed)))
     lo = s[i - 1] if i > 0 else s[i]
     hi = s[i + 1] if i + 1 < len(s) else s[i]
     have = {round(float(v), 6) for v in s}
-    n = int(np.floor((hi - lo) / step + 1e-9))
+    n = _refinement_count(lo, hi, step, max_speeds)
     cand = (round(float(lo + k * step), 6) for k in range(1, n + 1))
     return [v for v in cand if lo < v < hi and v not in have]

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from railviz.analysis.cache import check_cache_dir
 from railviz.analysis.critical import (
     Peak,
+    check_refinement,
     find_peaks_ranked,
     higher_end_note,
     joined_notes,
@@ -28,7 +29,7 @@ from railviz.analysis.speeds import paper_speeds  # noqa: F401 - re-exported (ra
 from railviz.analysis.speeds import refine_step as _refine_step
 from railviz.config.facts import check_speed
 from railviz.config.scenario import Scenario, load_scenario, resolve_key
-from railviz.engine.cost import CostError, Limits, duration
+from railviz.engine.cost import DEFAULT_MAX_SPEEDS, CostError, Limits, duration
 from railviz.errors import UserError, shown
 
 
@@ -265,6 +266,7 @@ def _run_many(scs, speeds, refine, opts, batch, t0) -> list[SweepResult]:
     from railviz.engine.run import unmet_warnings
 
     _check_cost(scs, speeds, opts["limits"])
+    check_refinement(speeds, _refine_step(refine), opts["limits"].max_speeds)
     unmet = [unmet_warnings(sc) for sc in scs]           # the same at every speed; refused before any run
     tasks = [(sc, v) for sc in scs for v in speeds]
     rows = run_rows(tasks, batch=batch, **opts)
@@ -277,7 +279,7 @@ def _run_many(scs, speeds, refine, opts, batch, t0) -> list[SweepResult]:
             want = set()
             for p in _peaks(coarse[k], _corrugation_note(scs[k], speeds)[1]):
                 if p is not None:
-                    want.update(refinement_speeds(speeds, p.speed, step))
+                    want.update(refinement_speeds(speeds, p.speed, step, opts["limits"].max_speeds))
             extra_speeds[k] = sorted(want)
         tasks2 = [(sc, v) for k, sc in enumerate(scs) for v in extra_speeds[k]]
         if tasks2:
@@ -338,7 +340,7 @@ def sweep(scenario, speeds=None, *, workers=None, cache=True, cache_dir=None, pr
         if progress is not None and not callable(progress):
             raise UserError(f"progress = {progress!r} is not allowed: must be a function progress(done, total) or None")
         res = periodic_sweep(sc, speeds, refine=refine, workers=workers, progress=progress, t0=t0, soil=soil,
-                             layers=layers)
+                             layers=layers, max_speeds=limits.max_speeds)
         res.overrides = {str(k): v for k, v in overrides.items()}
         return res
     opts = _options(limits, cache, progress, worker_timeout, workers=workers, pool=pool, scheduler=scheduler,
@@ -377,9 +379,10 @@ def active_excitation(sc: Scenario) -> bool:
 
 
 def periodic_sweep(sc: Scenario, speeds, refine=True, workers=None, progress=None, t0=None, soil=None,
-                   layers=None) -> SweepResult:
+                   layers=None, max_speeds=DEFAULT_MAX_SPEEDS) -> SweepResult:
     """The sweep of ``sc`` by the periodic steady state, refined around the peaks as the
-    time-domain sweep is; on ``soil`` / ``layers`` if given (see :func:`sweep`)."""
+    time-domain sweep is (at most ``max_speeds`` speeds around a peak); on ``soil`` / ``layers``
+    if given (see :func:`sweep`)."""
     from railviz.periodic.curve import periodic_rows
     from railviz.periodic.solve import periodic_model
 
@@ -387,38 +390,41 @@ def periodic_sweep(sc: Scenario, speeds, refine=True, workers=None, progress=Non
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
         raise UserError(f"workers = {workers!r} is not allowed: must be a whole number >= 1")
     if soil is not None or layers is not None:
-        return _ground_sweep(sc, speeds, refine, workers, progress, t0, soil, layers)
+        return _ground_sweep(sc, speeds, refine, workers, progress, t0, soil, layers, max_speeds)
+    check_refinement(speeds, _refine_step(refine), max_speeds)
     model = periodic_model(sc)
     unsettled = []
     rows = periodic_rows(sc, speeds, workers, progress, model=model, unsettled=unsettled)
-    want = _refinement(rows, speeds, refine)
+    want = _refinement(rows, speeds, refine, max_speeds)
     extra = periodic_rows(sc, want, workers, model=model, unsettled=unsettled) if want else []
     n = len(rows) + len(extra)
     return SweepResult(sc.name, sc.digest(), True, rows, extra, time.perf_counter() - t0, 0, n,
                        workers or 0, "threads", periodic_notes(sc, rows + extra, unsettled), method="periodic")
 
 
-def _refinement(rows, speeds, refine) -> list[float]:
+def _refinement(rows, speeds, refine, max_speeds=DEFAULT_MAX_SPEEDS) -> list[float]:
     """The extra speeds [km/h] around the z_sl and delta_dyn peaks of ``rows`` (none if ``refine``
-    is off or there are fewer than 3 speeds)."""
+    is off or there are fewer than 3 speeds; more than ``max_speeds`` around a peak are refused)."""
     step = _refine_step(refine)
     want = set()
     if step is not None and len(speeds) >= 3:
         for p in _peaks(rows):
             if p is not None:
-                want.update(refinement_speeds(speeds, p.speed, step))
+                want.update(refinement_speeds(speeds, p.speed, step, max_speeds))
     return sorted(want)
 
 
-def _ground_sweep(sc: Scenario, speeds, refine, workers, progress, t0, soil, layers) -> SweepResult:
+def _ground_sweep(sc: Scenario, speeds, refine, workers, progress, t0, soil, layers,
+                  max_speeds=DEFAULT_MAX_SPEEDS) -> SweepResult:
     """:func:`periodic_sweep` on a layered soil (:mod:`railviz.analysis.ground_response`)."""
     from railviz.analysis.ground_response import ground_model, response_rows, soil_json
     from railviz.config.ground import resolve_soil
 
+    check_refinement(speeds, _refine_step(refine), max_speeds)
     sl = resolve_soil(sc, layers, None if soil is True else soil)
     model, table = ground_model(sc, sl)
     rows, static = response_rows(model, table, speeds, workers, progress)
-    want = _refinement(rows, speeds, refine)
+    want = _refinement(rows, speeds, refine, max_speeds)
     extra = response_rows(model, table, want, workers)[0] if want else []
     n = len(rows) + len(extra)
     notes = periodic_notes(sc, rows + extra)

@@ -292,12 +292,12 @@ class MapPlan:
         return len(self.x.values) * len(self.y.values)
 
 
-def _max_refined(speeds, step) -> int:
+def _max_refined(speeds, step, max_speeds) -> int:
     """The most runs the 1 km/h refinement can add to one sweep (two peaks, each between its
-    neighbours)."""
+    neighbours; more than ``max_speeds`` around one peak are refused)."""
     if step is None or len(speeds) < 3:
         return 0
-    return 2 * max(len(refinement_speeds(speeds, v, step)) for v in speeds[1:-1])
+    return 2 * max(len(refinement_speeds(speeds, v, step, max_speeds)) for v in speeds[1:-1])
 
 
 def time_map_cost(scs, speeds, refine_step, limits: Limits) -> Cost:
@@ -305,7 +305,7 @@ def time_map_cost(scs, speeds, refine_step, limits: Limits) -> Cost:
     runs of the whole map (coarse plus the most the refinement adds) against max_speeds."""
     from railviz.engine.run import estimate
 
-    per_point = len(speeds) + _max_refined(speeds, refine_step)
+    per_point = len(speeds) + _max_refined(speeds, refine_step, limits.max_speeds)
     n_runs = len(scs) * per_point
     costs = [estimate(sc, speeds, batch=True) for sc in scs]
     worst = max(costs, key=lambda c: c.n_steps)
