@@ -149,3 +149,49 @@ def test_a_figures_title_is_broken_into_lines_that_fit_a_phone(browser, tmp_path
         assert shown.replace("\n", " ") == made and ("\n" in shown) == (width == 390), (width, shown)
         assert p.console == [], p.console
         p.close()
+
+
+# every plot's box on the page and how wide the page scrolls [px]
+PLOT_BOXES = """() => {
+  const out = [], seen = new Set();
+  function walk(v) {
+    if (v == null || seen.has(v)) return;
+    seen.add(v);
+    if (v._range_manager != null) {
+      const b = v.el.getBoundingClientRect();
+      out.push({left: Math.round(b.left), right: Math.round(b.right), top: Math.round(b.top)});
+    }
+    for (const k of v.child_views ?? []) walk(k);
+  }
+  for (const root of Bokeh.index) walk(root);
+  return {plots: out, scroll: document.scrollingElement.scrollWidth};
+}"""
+
+
+def test_a_saved_pages_two_panels_wrap_one_below_the_other_on_a_phone(browser, tmp_path):
+    """``railviz plot sweep`` and ``railviz map --plot``: 1400 px wide the two panels stand side by side;
+    390 px wide one below the other, each within the page and the page not wider than the screen (side by
+    side they were 150 px each, the V_c labels and the legends cut off, the page scrolling sideways)."""
+    from conftest import synthetic_sweep
+
+    from railviz.analysis.vc_map import MapResult
+    from railviz.figures import sweep, vc_map
+
+    x, y = [1e8, 2e8, 3e8], [1e8, 2e8, 3e8]
+    vc = [[150.0 + 0.25e-6 * xv + 0.2e-6 * yv for xv in x] for yv in y]
+    m = MapResult("aln668", "track.pad_stiffness", "track.ballast_stiffness", x, y, vc, vc, "periodic", 1.0,
+                  "N/m", "N/m", (1.7e8, 2e8))
+    pages = {"sweep": lambda path: sweep.save(synthetic_sweep(), path), "map": lambda path: vc_map.save(m, path)}
+    for name, save in pages.items():
+        path = tmp_path / f"{name}.html"
+        save(path)
+        for width in (390, 1400):
+            p = Page(browser, path.as_uri(), width=width, height=800)
+            p.pg.wait_for_function("() => window.Bokeh && Bokeh.documents.length > 0", timeout=30_000)
+            p.pg.wait_for_timeout(1000)
+            got = p.pg.evaluate(PLOT_BOXES)
+            a, b = got["plots"]
+            assert got["scroll"] <= width and all(0 <= q["left"] and q["right"] <= width for q in (a, b)), (name, got)
+            assert (a["top"] == b["top"]) == (width == 1400), (name, width, got)
+            assert p.console == [], p.console
+            p.close()

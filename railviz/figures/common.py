@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 from bokeh.embed import file_html
-from bokeh.layouts import column
+from bokeh.layouts import column, row
 from bokeh.models import ColumnDataSource, CustomJS, HoverTool
 from bokeh.plotting import figure
 from bokeh.resources import INLINE
@@ -128,6 +128,19 @@ def hover(p, tooltips, renderers=None):
 # (Tabulator's); a page opened from a file has no server
 _SERVER_FILES = re.compile(r'<script[^>]*\ssrc="static/[^"]*"[^>]*>\s*</script>\s*'
                             r'|<link[^>]*\shref="static/[^"]*"[^>]*>\s*')
+
+
+# the narrowest a panel of a saved page's row gets [px] before the row wraps it below its neighbour (at a
+# phone's 390 px two panels side by side were 150 px each: their labels and legends cut off)
+MIN_PANEL_WIDTH = 340
+
+
+def side_by_side(*figures):
+    """Figures in a row across the page that wraps them one below the other where the page is too narrow
+    for each to have :data:`MIN_PANEL_WIDTH` px."""
+    for f in figures:
+        f.min_width = MIN_PANEL_WIDTH
+    return row(*figures, sizing_mode="stretch_width", stylesheets=[":host { flex-wrap: wrap; }"])
 
 
 def standalone_html(models, title: str) -> str:

@@ -17,11 +17,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from bokeh.layouts import row
 from bokeh.models import BoxAnnotation, DataRange1d, Label, Legend, LegendItem, LinearAxis, Range1d, Span
 
 from railviz.config.facts import PAPER_SWEEP_KMH
-from railviz.figures.common import ACCENT, empty_source, fig, finite, save_html
+from railviz.figures.common import ACCENT, empty_source, fig, finite, save_html, side_by_side
 
 PREDICTION_COLOR = "#117a65"
 PERIODIC_COLOR = "#e67e22"
@@ -253,7 +252,7 @@ def save_both(time_res, periodic_res, path) -> None:
         curve.figure.title.text = f"({letter}) {scenario_tag(time_res)}: {curve.title}"
     v = np.concatenate([f.z.source.data["x"], finite([r["speed_kmh"] for r in periodic_res.all_rows])])
     f.z.figure.x_range.update(start=float(v.min()) - 5, end=float(v.max()) + 5)
-    save_html([row(*f.figures, sizing_mode="stretch_width")], path,
+    save_html([side_by_side(*f.figures)], path,
               title=f"railviz sweep {time_res.scenario}: time-domain runs and periodic steady state")
 
 
@@ -261,4 +260,4 @@ def save(res, path, pred: SweepPrediction | None = None) -> None:
     """Write the :class:`SweepFigure` of ``res``, the two curves side by side, as a standalone HTML
     file (BokehJS inlined: opens offline)."""
     figs = SweepFigure(res, pred, with_scenario=True).figures
-    save_html([row(*figs, sizing_mode="stretch_width")], path, title=f"railviz sweep {res.scenario}")
+    save_html([side_by_side(*figs)], path, title=f"railviz sweep {res.scenario}")

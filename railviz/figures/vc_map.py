@@ -18,11 +18,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from bokeh.layouts import row
 from bokeh.models import ColorBar, ColumnDataSource, Label, Legend, LegendItem, LinearColorMapper, Range1d
 
 from railviz.config.scenario import describe_key
-from railviz.figures.common import fig, hover, save_html
+from railviz.figures.common import fig, hover, save_html, side_by_side
 
 PALETTE = "Viridis256"
 NO_PEAK_COLOR = "#bdbdbd"
@@ -158,5 +157,5 @@ class MapFigure:
 
 def save(res, path) -> None:
     """Write the :class:`MapFigure` of a MapResult as a standalone HTML file (opens offline)."""
-    save_html([row(*MapFigure(res).figures, sizing_mode="stretch_width")], path,
+    save_html([side_by_side(*MapFigure(res).figures)], path,
               title=f"railviz map {res.scenario}: {res.x_key} x {res.y_key}")
