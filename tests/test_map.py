@@ -87,6 +87,19 @@ def test_axis_values_and_unit():
     np.testing.assert_allclose(a.values, [1e8, 1.5e8, 2e8, 2.5e8, 3e8])
 
 
+@pytest.mark.parametrize("key", ["settings.corrugation_amplitude=0:1e-5:3", "excitation.joint_depth=0:1e-3:3",
+                                 "settings.dt=5e-5:7e-5:3"])
+def test_a_periodic_map_over_a_key_the_steady_state_does_not_read_is_refused(key):
+    """The periodic steady state reads no [excitation] key and of [settings] only gravity, the Hertz
+    coefficient and the elements per bay: a map over another would be flat (it was, silently)."""
+    with pytest.raises(railviz.UserError, match=r"^y: key '.*' is not allowed with the periodic method: .* "
+                                                r"does not depend on it.*--method time") as exc:
+        plan_map("aln668", X2, key)
+    assert "\n" not in str(exc.value)
+    assert plan_map("aln668", X2, key, [240.0, 250.0, 260.0], method="time", refine=False).cost is not None
+    assert plan_map("aln668", X2, "settings.hertz_coefficient=8e10:1e11:2").y.key == "settings.hertz_coefficient"
+
+
 def test_same_key_twice_is_refused():
     with pytest.raises(railviz.UserError, match="must be different keys"):
         plan_map("aln668", X2, "pad_stiffness=1e8:2e8:2")

@@ -40,6 +40,9 @@ MAX_AXIS = MAX_MAP_AXIS      # points per map axis
 SPEC_HINT = "write KEY=FROM:TO:N, e.g. track.pad_stiffness=1e8:3e8:20"
 CURVE_KEYS = ("z_sl_mm", "delta_dyn")
 OTHER_PEAKS = 2          # the next most prominent peaks kept per grid point (where V_c would jump to)
+# the only [settings] the periodic steady state reads (railviz/periodic, railviz/model/bloch.py); the others
+# (time step, line, corrugation, margins, records) and [excitation] are the time-domain runs' alone
+PERIODIC_SETTINGS = ("gravity", "hertz_coefficient", "elements_per_bay")
 
 
 @dataclass(frozen=True)
@@ -332,6 +335,9 @@ def plan_map(scenario, x, y, speeds=None, *, method="periodic", smooth=False, re
     ax, ay = parse_axis(x, axis_names[0]), parse_axis(y, axis_names[1])
     if ax.key == ay.key:
         raise UserError(f"{axis_names[1]}: key {ay.key!r} is not allowed: the two axes must be different keys")
+    if method == "periodic":
+        for axis, name in zip((ax, ay), axis_names):
+            _check_periodic_axis(axis, name)
     speeds = sw._check_speeds(sw.paper_speeds(step=MAP_STEP_KMH) if speeds is None else speeds, limits)
     if len(speeds) < 3:
         raise UserError(f"{len(speeds)} speeds are not allowed: a map needs at least 3 speeds to find a peak")
@@ -345,6 +351,16 @@ def plan_map(scenario, x, y, speeds=None, *, method="periodic", smooth=False, re
     else:
         plan.cost = time_map_cost(scs, speeds, step, limits)
     return plan
+
+
+def _check_periodic_axis(axis: Axis, name: str) -> None:
+    """Refuse an axis the periodic steady state does not depend on (an [excitation] key or a
+    [settings] key other than :data:`PERIODIC_SETTINGS`): its map would be flat."""
+    section, key = axis.key.split(".", 1)
+    if section == "excitation" or (section == "settings" and key not in PERIODIC_SETTINGS):
+        raise UserError(f"{name}: key {axis.key!r} is not allowed with the periodic method: the periodic steady "
+                        f"state (smooth rail, no time stepping) does not depend on it, so V_c would not change "
+                        f"along it; use the time-domain method (--method time, method='time')")
 
 
 def _own(base: Scenario, axis: Axis):
