@@ -127,6 +127,30 @@ def test_a_refinement_step_too_fine_is_refused_before_anything_runs(fake, call):
     assert fake == []                                     # no time-domain run was made
 
 
+@pytest.mark.parametrize("method, axes, speeds, what", [
+    ("time", (200, 200), None, r"the map's 3,880,000 runs \(40,000 points x up to 97 speeds\) are more than "
+                               r"max_speeds = 2,000"),
+    ("periodic", (100, 100), paper_speeds(40.0, 450.0, 0.5),
+     r"the periodic map's 8,210,000 steady states \(10,000 points x 821 speeds.*more than 2,000,000")])
+def test_a_map_too_large_is_refused_before_its_scenarios_are_built(fake, method, axes, speeds, what):
+    """A map's size is checked against its limit before its points' scenarios are built or
+    estimated (a 200 x 200 time map took 11.5 s to be refused, a periodic map had no bound: 100 x
+    100 points at 0.5 km/h steps are hours of steady states)."""
+    x, y = (f"{k}=1e8:3e8:{n}" for k, n in zip((PAD, BALLAST), axes))
+    with within(3), pytest.raises(railviz.UserError, match=what):
+        plan_map("aln668", x, y, speeds, method=method)
+    assert fake == []
+
+
+def test_the_periodic_sweep_names_a_bad_workers_or_cache_value():
+    """``workers=True`` (a bool, not a number of threads) and ``cache="no"`` (the periodic method
+    does not use the cache, but a bad value is still named) are one-line errors, as in a time sweep."""
+    for kw, text in (({"workers": True}, "workers = True is not allowed"), ({"cache": "no"}, "cache = 'no'")):
+        with pytest.raises(railviz.UserError, match=text) as exc:
+            railviz.sweep("aln668", [240.0, 250.0, 260.0], method="periodic", **kw)
+        assert "\n" not in str(exc.value)
+
+
 # -- V_c against the periodic sweep ---------------------------------------------------------------
 @pytest.mark.parametrize("scenario", ["aln668", "manchester1"])
 def test_map_critical_speed_matches_the_periodic_sweep(scenario):

@@ -339,6 +339,7 @@ def sweep(scenario, speeds=None, *, workers=None, cache=True, cache_dir=None, pr
     if method == "periodic":
         if progress is not None and not callable(progress):
             raise UserError(f"progress = {progress!r} is not allowed: must be a function progress(done, total) or None")
+        _check_flag("cache", cache)                  # not used by the periodic method, but a bad value is named
         res = periodic_sweep(sc, speeds, refine=refine, workers=workers, progress=progress, t0=t0, soil=soil,
                              layers=layers, max_speeds=limits.max_speeds)
         res.overrides = {str(k): v for k, v in overrides.items()}
@@ -387,7 +388,7 @@ def periodic_sweep(sc: Scenario, speeds, refine=True, workers=None, progress=Non
     from railviz.periodic.solve import periodic_model
 
     t0 = time.perf_counter() if t0 is None else t0
-    if workers is not None and not (isinstance(workers, int) and workers >= 1):
+    if workers is not None and not (isinstance(workers, int) and not isinstance(workers, bool) and workers >= 1):
         raise UserError(f"workers = {workers!r} is not allowed: must be a whole number >= 1")
     if soil is not None or layers is not None:
         return _ground_sweep(sc, speeds, refine, workers, progress, t0, soil, layers, max_speeds)

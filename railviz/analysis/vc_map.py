@@ -43,6 +43,9 @@ OTHER_PEAKS = 2          # the next most prominent peaks kept per grid point (wh
 # the only [settings] the periodic steady state reads (railviz/periodic, railviz/model/bloch.py); the others
 # (time step, line, corrugation, margins, records) and [excitation] are the time-domain runs' alone
 PERIODIC_SETTINGS = ("gravity", "hertz_coefficient", "elements_per_bay")
+# the most steady states a periodic map may ask for (points x coarse speeds, before its searches): ~1 ms each
+# on the FAST grid, so about half an hour on 2 cores; the 200 x 200 map at the default 20 km/h step is 840,000
+MAX_MAP_STEADY_STATES = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -341,8 +344,9 @@ def plan_map(scenario, x, y, speeds=None, *, method="periodic", smooth=False, re
     speeds = sw._check_speeds(sw.paper_speeds(step=MAP_STEP_KMH) if speeds is None else speeds, limits)
     if len(speeds) < 3:
         raise UserError(f"{len(speeds)} speeds are not allowed: a map needs at least 3 speeds to find a peak")
-    scs = [base.with_overrides({ax.key: xv, ay.key: yv}) for yv in ay.values for xv in ax.values]
     step = sw._refine_step(refine)
+    _check_map_size(len(ax.values) * len(ay.values), speeds, method, step, limits)   # before its scenarios
+    scs = [base.with_overrides({ax.key: xv, ay.key: yv}) for yv in ay.values for xv in ax.values]
     plan = MapPlan(base, ax, ay, scs, speeds, method, step, limits, {str(k): v for k, v in overrides.items()})
     if method == "periodic":
         from railviz.periodic.solve import periodic_model
@@ -351,6 +355,26 @@ def plan_map(scenario, x, y, speeds=None, *, method="periodic", smooth=False, re
     else:
         plan.cost = time_map_cost(scs, speeds, step, limits)
     return plan
+
+
+def _check_map_size(n_points: int, speeds, method: str, refine_step, limits: Limits) -> None:
+    """Refuse, before its scenarios are built, a map of more than max_speeds time-domain runs (the
+    coarse speeds and the most the refinement adds, at every point: a 200 x 200 time map was
+    refused only after 11.5 s of estimates) or of more than :data:`MAX_MAP_STEADY_STATES` periodic
+    steady states (points x coarse speeds: hours of work)."""
+    if method == "periodic":
+        n = n_points * len(speeds)
+        if n > MAX_MAP_STEADY_STATES:
+            raise CostError(f"the periodic map's {n:,} steady states ({n_points:,} points x {len(speeds):,} speeds, "
+                            f"before its searches; about a millisecond each) are more than "
+                            f"{MAX_MAP_STEADY_STATES:,}: use fewer points or a larger --step")
+        return
+    per_point = len(speeds) + _max_refined(speeds, refine_step, limits.max_speeds)
+    n_runs = n_points * per_point
+    if n_runs > limits.max_speeds:
+        raise CostError(f"the map's {n_runs:,} runs ({n_points:,} points x up to {per_point} speeds) are more than "
+                        f"max_speeds = {limits.max_speeds:,}; use fewer points, a larger --step, --no-refine or "
+                        f"--method periodic, or raise the limit (--max-speeds, max_speeds=)")
 
 
 def _check_periodic_axis(axis: Axis, name: str) -> None:
