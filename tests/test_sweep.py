@@ -262,3 +262,11 @@ def test_a_progress_objects_work_that_is_not_a_method_is_left_alone(monkeypatch)
     res = railviz.sweep("aln668", [150.0, 200.0], workers=1, progress=Progress(), cache=False, refine=False,
                         smooth=True, **SHORT)
     assert len(res.rows) == 2
+
+
+def test_a_notes_span_of_one_speed_is_that_speed():
+    """analysis.sweep.speed_span: "390 km/h" for one speed (it said "390 to 390 km/h"), the ends for more."""
+    from railviz.analysis.sweep import speed_span
+
+    assert speed_span([390.0]) == "390 km/h" and speed_span([390.0, 390.0]) == "390 km/h"
+    assert speed_span([95.0, 40.0, 61.5]) == "40 to 95 km/h"

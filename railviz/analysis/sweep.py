@@ -351,6 +351,12 @@ def sweep(scenario, speeds=None, *, workers=None, cache=True, cache_dir=None, pr
     return res
 
 
+def speed_span(speeds) -> str:
+    """The span of some speeds [km/h] as a note says it: "390 km/h" for one, "40 to 95 km/h" for more."""
+    lo, hi = min(speeds), max(speeds)
+    return f"{lo:g} km/h" if lo == hi else f"{lo:g} to {hi:g} km/h"
+
+
 def periodic_notes(sc: Scenario, rows, unsettled=()) -> list[str]:
     """What a periodic sweep says of itself: its model, what of the scenario it leaves out, the
     speeds where the linear contact would pull (the linearisation does not hold there) and those
@@ -363,11 +369,11 @@ def periodic_notes(sc: Scenario, rows, unsettled=()) -> list[str]:
     lost = [r["speed_kmh"] for r in rows if r["contact_loss"]]
     if lost:
         notes.append(f"the linear contact force falls below zero at {len(lost)} of {len(rows)} speeds "
-                     f"({min(lost):g} to {max(lost):g} km/h): the wheels would lose contact there and the "
+                     f"({speed_span(lost)}): the wheels would lose contact there and the "
                      f"linear steady state does not hold; the time-domain method is the reference")
     if unsettled:
         notes.append(f"the track's waves still reach round the longest ring at {len(unsettled)} of {len(rows)} speeds "
-                     f"({min(unsettled):g} to {max(unsettled):g} km/h): with next to no damping they do not die "
+                     f"({speed_span(unsettled)}): with next to no damping they do not die "
                      f"out, and the periodic curve there is approximate; the time-domain method is the reference")
     return notes
 
@@ -384,7 +390,7 @@ def periodic_sweep(sc: Scenario, speeds, refine=True, workers=None, progress=Non
     """The sweep of ``sc`` by the periodic steady state, refined around the peaks as the
     time-domain sweep is (at most ``max_speeds`` speeds around a peak); on ``soil`` / ``layers``
     if given (see :func:`sweep`)."""
-    from railviz.periodic.curve import periodic_rows
+    from railviz.periodic.curve import default_workers, periodic_rows
     from railviz.periodic.solve import periodic_model
 
     t0 = time.perf_counter() if t0 is None else t0
@@ -400,7 +406,8 @@ def periodic_sweep(sc: Scenario, speeds, refine=True, workers=None, progress=Non
     extra = periodic_rows(sc, want, workers, model=model, unsettled=unsettled) if want else []
     n = len(rows) + len(extra)
     return SweepResult(sc.name, sc.digest(), True, rows, extra, time.perf_counter() - t0, 0, n,
-                       workers or 0, "threads", periodic_notes(sc, rows + extra, unsettled), method="periodic")
+                       workers or default_workers(), "threads", periodic_notes(sc, rows + extra, unsettled),
+                       method="periodic")
 
 
 def _refinement(rows, speeds, refine, max_speeds=DEFAULT_MAX_SPEEDS) -> list[float]:
@@ -420,6 +427,7 @@ def _ground_sweep(sc: Scenario, speeds, refine, workers, progress, t0, soil, lay
     """:func:`periodic_sweep` on a layered soil (:mod:`railviz.analysis.ground_response`)."""
     from railviz.analysis.ground_response import ground_model, response_rows, soil_json
     from railviz.config.ground import resolve_soil
+    from railviz.periodic.curve import default_workers
 
     check_refinement(speeds, _refine_step(refine), max_speeds)
     sl = resolve_soil(sc, layers, None if soil is True else soil)
@@ -433,7 +441,7 @@ def _ground_sweep(sc: Scenario, speeds, refine, workers, progress, t0, soil, lay
                  f"sleeper's footprint); V -> 0 reference: rail {static['rail_max_mm']:.4g} mm at "
                  f"{static['speed_kmh']:g} km/h")
     return SweepResult(sc.name, sc.digest(), True, rows, extra, time.perf_counter() - t0, 0, n,
-                       workers or 0, "threads", notes, method="periodic", soil=soil_json(sl))
+                       workers or default_workers(), "threads", notes, method="periodic", soil=soil_json(sl))
 
 
 @dataclass

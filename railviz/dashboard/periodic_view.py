@@ -26,6 +26,7 @@ import param
 from panel.io.document import hold
 
 from railviz.analysis.critical import higher_end_note, joined_notes, weak_peak_note
+from railviz.analysis.sweep import speed_span
 from railviz.dashboard.jobs import HANDOVER_GRACE_S, LIVE, LIVE_FIRST_S
 from railviz.dashboard.periodic import (
     LIVE_SPEEDS,
@@ -73,9 +74,9 @@ def unsettled_note(speeds) -> str:
     """The sentence said of a periodic curve whose ring stayed short of rest at ``speeds`` [km/h] ('' if none)."""
     if not speeds:
         return ""
-    return (f" ⚠ At {len(speeds)} speeds ({min(speeds):g} to {max(speeds):g} km/h) the track's waves still reach "
-            f"round the longest ring: with next to no damping they do not die out, and the curve there is "
-            f"approximate; the time-domain sweep is the reference.")
+    return (f" ⚠ At {len(speeds)} speed{'s' if len(speeds) > 1 else ''} ({speed_span(speeds)}) the track's waves "
+            f"still reach round the longest ring: with next to no damping they do not die out, and the curve "
+            f"there is approximate; the time-domain sweep is the reference.")
 
 
 class PeriodicView(pn.viewable.Viewer):

@@ -222,7 +222,8 @@ def run(args) -> int:
                   f"{r['contact_force_min_kN']:8.1f} {'yes ' if r['contact_loss'] else 'no  '}"
                   + (f" {r['rail_amplification']:8.4f} {r['ground_deflection_mm']:9.4f}" if ground else ""))
         if res.method == "periodic":
-            print(f"{res.scenario}: {_line(res)}; {res.n_computed} periodic steady states in {res.wall_s:.2f} s "
+            states = "periodic steady state" if res.n_computed == 1 else "periodic steady states"
+            print(f"{res.scenario}: {_line(res)}; {res.n_computed} {states} in {res.wall_s:.2f} s "
                   f"(linear periodic steady state, smooth rail, {res.workers or 'default'} threads)")
         else:
             print(f"{res.scenario}: {_line(res)}; {res.n_computed} runs + {res.n_cached} cached in "
