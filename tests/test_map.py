@@ -151,6 +151,19 @@ def test_the_periodic_sweep_names_a_bad_workers_or_cache_value():
         assert "\n" not in str(exc.value)
 
 
+def test_a_map_says_which_axis_changes_nothing():
+    """A periodic map over the sleeper's length (which the periodic steady state, a 2D model, does
+    not read) and pad stiffness: its curves are the same all along the sleeper's axis, and the map
+    says so (it was a flat map without a word); over pad x ballast it says nothing of the kind."""
+    speeds = paper_speeds(200.0, 300.0, 20.0)
+    flat = vc_map("aln668", X2, "track.sleeper_length=2.4:2.8:2", speeds)
+    assert flat.critical_speed_kmh[0] == flat.critical_speed_kmh[1]
+    said = [w for w in flat.warnings if "changes nothing" in w]
+    assert len(said) == 1 and said[0].startswith("track.sleeper_length changes nothing on this map") \
+        and "V_c varies with track.pad_stiffness alone" in said[0]
+    assert not [w for w in vc_map("aln668", X2, Y2, speeds).warnings if "changes nothing" in w]
+
+
 # -- V_c against the periodic sweep ---------------------------------------------------------------
 @pytest.mark.parametrize("scenario", ["aln668", "manchester1"])
 def test_map_critical_speed_matches_the_periodic_sweep(scenario):

@@ -405,6 +405,7 @@ def run_map(plan: MapPlan, *, workers=None, progress=None, cache=True, cache_dir
         vz, vd = [c["vc"] for c in curves], [c["vc_delta"] for c in curves]
         n_eval, loss, others = sum(c["n"] for c in curves), [c["loss"] for c in curves], [c["others"] for c in curves]
         unsettled, strength = [bool(c["unsettled"]) for c in curves], [c["relative_prominence"] for c in curves]
+        prints = [_curve_print(c["rows"], plan.speeds) for c in curves]
         if scheduler is not None or pool is not None:
             notes.append(f"{'scheduler' if scheduler is not None else 'pool'} is not used by the periodic method: "
                          f"it runs here on {workers_used} threads")
@@ -431,7 +432,9 @@ def run_map(plan: MapPlan, *, workers=None, progress=None, cache=True, cache_dir
         notes += results[0].warnings if results else []
         strength = [tuple(p.relative_prominence if p else None for p in (r.peak_z_sl, r.peak_delta_dyn))
                     for r in results]
+        prints = [_curve_print(r.rows, plan.speeds) for r in results]
     notes += weak_notes(strength)
+    notes += flat_notes(prints, nx, plan.x.key, plan.y.key, plan.method)
 
     def rows(v):
         return [list(v[j * nx:(j + 1) * nx]) for j in range(len(plan.y.values))]
@@ -440,6 +443,29 @@ def run_map(plan: MapPlan, *, workers=None, progress=None, cache=True, cache_dir
                      rows(vd), plan.method, time.perf_counter() - t0, plan.x.unit, plan.y.unit,
                      (_own(plan.base, plan.x), _own(plan.base, plan.y)), list(plan.speeds), n_eval, workers_used,
                      pool_used, rows(loss), notes, rows([o[0] for o in others]), rows([o[1] for o in others]))
+
+
+def _curve_print(rows, speeds) -> tuple:
+    """A point's coarse curve, (z_sl, delta_dyn) at each of the map's coarse ``speeds``: equal at two
+    points if and only if their curves are."""
+    at = {round(float(r["speed_kmh"]), 6): (r["z_sl_mm"], r["delta_dyn"]) for r in rows}
+    return tuple(at.get(round(float(v), 6)) for v in speeds)
+
+
+def flat_notes(prints, nx: int, x_key: str, y_key: str, method: str) -> list[str]:
+    """The map's notes on an axis along which nothing changes: ``prints`` (:func:`_curve_print`, one
+    per point, row by row of ``nx``) the same all along every row (the x key) or every column (the
+    y key) of a map of more than one value on that axis: the curves do not depend on that key here
+    (a key the method does not read, or one whose effect stays below the values' digits)."""
+    ny = len(prints) // max(1, nx)
+    grid = [prints[j * nx:(j + 1) * nx] for j in range(ny)]
+    whose = "the periodic steady state's" if method == "periodic" else "the time-domain runs'"
+    out = []
+    for key, other, lines, n in ((x_key, y_key, grid, nx), (y_key, x_key, list(zip(*grid)), ny)):
+        if n > 1 and all(len(set(line)) == 1 for line in lines):
+            out.append(f"{key} changes nothing on this map: {whose} curves are the same at each of its {n} values, "
+                       f"so V_c varies with {other} alone (the method does not depend on {key} here)")
+    return out
 
 
 def weak_notes(strength) -> list[str]:
