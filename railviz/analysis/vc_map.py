@@ -237,25 +237,24 @@ def periodic_curve(model, speeds, step: float | None = 1.0, workers: int = 1) ->
     without one: :attr:`railviz.analysis.critical.Peak.relative_prominence`), "others":
     (:func:`other_peaks` of z_sl, of delta_dyn)}."""
     from railviz.periodic.curve import curve_rows
-    from railviz.periodic.solve import steady_state
 
     memo = {}
 
-    def row(v, s):
-        return {"speed_kmh": v, "z_sl_mm": s.z_sl * 1e3, "delta_dyn": s.delta_dyn, "loss": s.contact_loss,
-                "unsettled": s.unsettled}
+    def compute(vs, n_workers):
+        # grid by grid (curve_rows: its rows are those of each speed's own steady state, value for value)
+        unsettled = []
+        for v, r in zip(vs, curve_rows(model, vs, n_workers, unsettled=unsettled)):
+            v = round(float(v), 6)
+            memo[v] = {"speed_kmh": v, "z_sl_mm": r["z_sl_mm"], "delta_dyn": r["delta_dyn"],
+                       "loss": r["contact_loss"], "unsettled": r["speed_kmh"] in unsettled}
 
     def at(v):
         v = round(float(v), 6)
         if v not in memo:
-            memo[v] = row(v, steady_state(model, v / 3.6))
+            compute([v], 1)
         return memo[v]
 
-    unsettled = []                       # the coarse curve grid by grid (the rows of steady_state's, equal)
-    for v, r in zip(speeds, curve_rows(model, speeds, workers, unsettled=unsettled)):
-        v = round(float(v), 6)
-        memo[v] = {"speed_kmh": v, "z_sl_mm": r["z_sl_mm"], "delta_dyn": r["delta_dyn"], "loss": r["contact_loss"],
-                   "unsettled": r["speed_kmh"] in unsettled}
+    compute(speeds, workers)
     rows = [at(v) for v in speeds]
     out, strength = [], []
     for key in CURVE_KEYS:
