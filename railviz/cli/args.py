@@ -21,6 +21,18 @@ def parse_sets(items) -> dict:
     return out
 
 
+def whole_number_at_least_1(text: str) -> int:
+    """An argparse ``type`` for counts such as ``--workers``: a whole number >= 1 (argparse names the
+    option in its one-line error, before anything starts)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{shown(text)} is not allowed: must be a whole number >= 1") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is not allowed: must be a whole number >= 1")
+    return value
+
+
 def add_scenario_args(p: argparse.ArgumentParser) -> None:
     """Arguments shared by every subcommand that runs a scenario."""
     p.add_argument("scenario", help="scenario name (e.g. aln668, manchester1) or path to a .toml file")

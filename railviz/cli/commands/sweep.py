@@ -7,7 +7,16 @@ from __future__ import annotations
 import sys
 import warnings
 
-from railviz.cli.args import add_cars_arg, add_scenario_args, check_out, emit_json, limit_kw, scenario_sets, write_out
+from railviz.cli.args import (
+    add_cars_arg,
+    add_scenario_args,
+    check_out,
+    emit_json,
+    limit_kw,
+    scenario_sets,
+    whole_number_at_least_1,
+    write_out,
+)
 from railviz.engine.cost import DEFAULT_MAX_SPEEDS, Limits
 from railviz.errors import UserError, shown
 
@@ -19,7 +28,8 @@ def add_sweep_args(p, step: float = 5.0) -> None:
     p.add_argument("--from", dest="v_from", type=float, default=40.0, metavar="KMH", help="first speed (default 40)")
     p.add_argument("--to", dest="v_to", type=float, default=450.0, metavar="KMH", help="last speed (default 450)")
     p.add_argument("--step", type=float, default=step, metavar="KMH", help=f"speed step (default {step:g})")
-    p.add_argument("--workers", type=int, default=None, metavar="N", help="local parallel workers (default: cores)")
+    p.add_argument("--workers", type=whole_number_at_least_1, default=None, metavar="N",
+                   help="local parallel workers (default: cores)")
     p.add_argument("--pool", choices=("threads", "processes"), default=None,
                    help="local pool kind (default: threads, measured faster)")
     p.add_argument("--scheduler", metavar="ADDR", default=None,
