@@ -128,7 +128,8 @@ def sweep_from_args(args, method: str = "time", **kw):
     note_local(args, method)
     if method == "periodic":
         opts.update(scheduler=None, pool=None)
-    bar = _Bar(f"sweep {args.scenario}" + (" (periodic)" if method == "periodic" else ""))
+    bar = (_Bar(f"sweep {args.scenario} (periodic)", "steady state") if method == "periodic"
+           else _Bar(f"sweep {args.scenario}"))
     try:
         with warnings.catch_warnings():          # the cluster's news as they come (no worker alive, ...)
             warnings.simplefilter("always", ClusterWarning)
