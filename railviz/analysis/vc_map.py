@@ -306,8 +306,8 @@ def _max_refined(speeds, step, max_speeds) -> int:
 
 
 def time_map_cost(scs, speeds, refine_step, limits: Limits) -> Cost:
-    """The cost of a time-domain map: every run checked against max_steps / max_memory_gb, the
-    runs of the whole map (coarse plus the most the refinement adds) against max_speeds."""
+    """The cost of a time-domain map (its run count checked first, :func:`_check_map_size`): every
+    run checked against max_steps / max_memory_gb."""
     from railviz.engine.run import estimate
 
     per_point = len(speeds) + _max_refined(speeds, refine_step, limits.max_speeds)
@@ -318,10 +318,6 @@ def time_map_cost(scs, speeds, refine_step, limits: Limits) -> Cost:
                 worst.n_steps, sum(c.total_steps for c in costs) * per_point // max(1, len(speeds)),
                 max(c.bytes for c in costs), sum(c.seconds for c in costs) * per_point / max(1, len(speeds)),
                 worst.field_every)
-    if n_runs > limits.max_speeds:
-        raise CostError(f"{cost.describe()}: {n_runs:,} runs, more than max_speeds = {limits.max_speeds:,}; use "
-                        f"fewer points, a larger --step, --no-refine or --method periodic, or raise the limit "
-                        f"(--max-speeds, max_speeds=)")
     for c in costs:
         c.check(limits, "use a larger settings.dt, higher speeds or a shorter settings.line_length")
     return cost

@@ -33,12 +33,18 @@ MAX_PERIODIC_SPEEDS = 20_000
 CHUNK = 8              # speeds a kernel call at most (curve_rows): the threads' shares stay even
 
 
+def _row(speed: float, delta_dyn: float, z_sl: float, force_max: float, force_min: float, wall_s: float,
+         n_steps: int) -> dict:
+    """A sweep row (keys of the time-domain rows) from speed [m/s], delta_dyn, z_sl [m] and the
+    force's extremes [N]."""
+    return {"speed_kmh": round(speed * 3.6, 6), "delta_dyn": float(delta_dyn), "z_sl_mm": z_sl * 1e3,
+            "contact_force_max_kN": force_max / 1e3, "contact_force_min_kN": force_min / 1e3,
+            "contact_loss": bool(force_min < 0.0), "wall_s": float(wall_s), "n_steps": int(n_steps)}
+
+
 def row_of(state: SteadyState, wall_s: float) -> dict:
     """The sweep row of one steady state (keys of the time-domain rows)."""
-    return {"speed_kmh": round(state.speed * 3.6, 6), "delta_dyn": state.delta_dyn, "z_sl_mm": state.z_sl * 1e3,
-            "contact_force_max_kN": state.force_max / 1e3, "contact_force_min_kN": state.force_min / 1e3,
-            "contact_loss": bool(state.contact_loss), "wall_s": float(wall_s),
-            "n_steps": int(state.force.size)}
+    return _row(state.speed, state.delta_dyn, state.z_sl, state.force_max, state.force_min, wall_s, state.force.size)
 
 
 def default_workers() -> int:
@@ -165,9 +171,7 @@ def curve_rows(model: PeriodicModel, speeds_kmh, workers: int | None = None, pro
                 unsettled.append(round(state.speed * 3.6, 6))
             rows.append(row_of(state, wall + time.perf_counter() - t0))
             continue
-        rows.append({"speed_kmh": round(v / 3.6 * 3.6, 6), "delta_dyn": float(delta_dyn), "z_sl_mm": z_sl * 1e3,
-                     "contact_force_max_kN": f_max / 1e3, "contact_force_min_kN": f_min / 1e3,
-                     "contact_loss": bool(f_min < 0.0), "wall_s": float(wall), "n_steps": nw * M})
+        rows.append(_row(v / 3.6, delta_dyn, z_sl, f_max, f_min, wall, nw * M))
     return rows
 
 
