@@ -696,16 +696,18 @@ def _page_whose_run_waits(monkeypatch):
         yield d, doc, ticks, release
 
 
-def _run_has_ended(release, ticks) -> None:
+def _run_has_ended(d, release, ticks) -> None:
     """End the run of :func:`_page_whose_run_waits` and wait until its result is on the session's
-    next turn of the event loop."""
+    next turn of the event loop: the page's runner has called back (it asks for that turn before
+    it is no longer busy), not merely any job's turn asked for (the page's live curve or receptance
+    coming in between had the run's result miss the test's turn, 1 in 5 full suites)."""
     import time
 
     release.set()
     deadline = time.monotonic() + 30
-    while not ticks and time.monotonic() < deadline:
+    while (d._runner.busy or not ticks) and time.monotonic() < deadline:
         time.sleep(0.01)
-    assert ticks, "the run's result never came"
+    assert ticks and not d._runner.busy, "the run's result never came"
 
 
 def test_a_run_that_ends_while_the_browser_renders_the_page_still_reaches_it(no_ground_response, monkeypatch):
@@ -724,7 +726,7 @@ def test_a_run_that_ends_while_the_browser_renders_the_page_still_reaches_it(no_
         doc.add_root(root)
         sent = []
         doc.on_change(sent.append)
-        _run_has_ended(release, ticks)          # before the page says it is ready
+        _run_has_ended(d, release, ticks)          # before the page says it is ready
         while next_tick(ticks):
             pass
         shown = d.passage.delta.value
@@ -742,7 +744,7 @@ def test_the_spinner_asked_for_just_before_the_run_is_shown_stays_hidden(no_grou
 
     with _page_whose_run_waits(monkeypatch) as (d, _doc, ticks, release):
         token = d._spin_token
-        _run_has_ended(release, ticks)          # the result's turn is due ...
+        _run_has_ended(d, release, ticks)          # the result's turn is due ...
         d._spin_later(token)                    # ... when the timer (its thread) checks: still awaited
         while next_tick(ticks):
             pass
