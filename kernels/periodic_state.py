@@ -211,7 +211,7 @@ def lattice_histories_kernel(source, YcT, rows, factors, S, H, out):
 
 @jit
 def steady_state_kernel(speed, bay_length, N, M, bay, ground, points, vehicle, lw, sw, force, rail, fine,
-                        sleeper, block):
+                        sleeper, block, full=True):
     """The periodic steady state at ``speed`` [m/s] on the grid (N, M) (railviz.periodic.solve.
     steady_state): :func:`lattice_kernel`; the rail's Hill matrix at the collocation ``points``
     (:class:`CollocationPoints`; :func:`kernels.periodic.hill_rail_matrix`), plus the vehicle's
@@ -220,7 +220,8 @@ def steady_state_kernel(speed, bay_length, N, M, bay, ground, points, vehicle, l
     fixed at their static loads; then force (nw, M) [N] and rail (nw, M) [m] at t = k T / M, fine
     (nw, up M) the forces trigonometrically interpolated (up = fine.shape[1] / M), and the
     sleeper's and the block's histories (n,) [m] in time order (:func:`lattice_histories_kernel`).
-    lw, sw: workspace (:class:`LatticeWork`, :class:`SteadyWork`).  Returns 0, 1 if the track is
+    lw, sw: workspace (:class:`LatticeWork`, :class:`SteadyWork`).  ``full`` False (a curve's row
+    needs neither): ``rail`` and ``block`` are not written.  Returns 0, 1 if the track is
     singular at this speed, or 2 if the collocation system is (LAPACK's dense solve in place:
     :func:`kernels.lapack.solve_in_place`; a solution that is not finite counts as singular)."""
     status = lattice_kernel(speed, bay_length, N, M, bay, ground, lw)
@@ -245,20 +246,25 @@ def steady_state_kernel(speed, bay_length, N, M, bay, ground, points, vehicle, l
         if not np.isfinite(x[i]):
             return 2
     for i in range(n_pts):
-        u = points.cloc[i] * x[i]
-        for j in range(n_pts):
-            u += sw.R_rail[i, j] * x[j]
         force[i // M, i % M] = x[i]
-        rail[i // M, i % M] = u
+    if full:
+        for i in range(n_pts):
+            u = points.cloc[i] * x[i]
+            for j in range(n_pts):
+                u += sw.R_rail[i, j] * x[j]
+            rail[i // M, i % M] = u
     # the sleeper of bay 0 over one ring period, and the block under it
     lattice_source(points.pos, points.dof, points.wgt, x[:n_pts], sw.source)
+    n_f = 2 if full else 1
     for q in range(nh):
         sw.factors[0, q] = lw.t_s[q]
         sw.factors[1, q] = lw.t_b[q] * lw.t_s[q]
-    lattice_histories_kernel(sw.source, lw.ZcT, bay.row0, sw.factors, sw.S, sw.H, sw.hist)
+    lattice_histories_kernel(sw.source, lw.ZcT, bay.row0, sw.factors[:n_f], sw.S, sw.H[:n_f], sw.hist[:n_f])
     for i in range(n):
         sleeper[i] = sw.hist[0, points.order[i]]
-        block[i] = sw.hist[1, points.order[i]]
+    if full:
+        for i in range(n):
+            block[i] = sw.hist[1, points.order[i]]
     # the forces' trigonometric interpolation (M odd: no Nyquist term)
     r2c(force, sw.Fk, AXIS1, True, 1.0, 1)
     sw.Y[:] = 0.0
@@ -275,14 +281,14 @@ def curve_kernel(speeds, bay_length, N, M, bay, ground, points, vehicle, r_stati
                  sleeper, block, out):
     """The rows of a curve at ``speeds`` (n_s,) [m/s] on one grid (N, M), one kernel call for them all
     (railviz.periodic.curve.curve_rows: the GIL taken once a call, not once a speed):
-    :func:`steady_state_kernel` at each speed into the workspace (lw, sw, force, rail, fine,
-    sleeper, block: overwritten speed by speed), and out[s] (n_s, 6) = :data:`CURVE_COLUMNS`: its
-    status (0, or as :func:`steady_state_kernel` returns, the rest NaN), delta_dyn = max fine[wheel] /
+    :func:`steady_state_kernel` at each speed into the workspace (lw, sw, force, fine, sleeper:
+    overwritten speed by speed; ``rail`` and ``block`` are not written), and out[s] (n_s, 6) =
+    :data:`CURVE_COLUMNS`: its status (0, or as :func:`steady_state_kernel` returns, the rest NaN), delta_dyn = max fine[wheel] /
     r_static [-], z_sl = max sleeper [m], the interpolated forces' largest and least [N], and the
     sleeper's far side (:func:`kernels.periodic.window_ends` over M instants [-])."""
     for s in range(speeds.shape[0]):
         status = steady_state_kernel(speeds[s], bay_length, N, M, bay, ground, points, vehicle, lw, sw, force, rail,
-                                     fine, sleeper, block)
+                                     fine, sleeper, block, False)
         out[s, 0] = status
         if status != 0:
             for c in range(1, out.shape[1]):

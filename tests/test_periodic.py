@@ -275,7 +275,8 @@ def test_smeared_support_matches_frybas_moving_load_on_a_winkler_beam(fraction):
 
 
 def test_grid_converges():
-    """The default grid (harmonics to F_MAX_HZ and at least MIN_SAMPLES instants; a ring 10 m longer
+    """The default grid (harmonics to F_MAX_HZ and at least MIN_SAMPLES instants, but no more than
+    the harmonics to F_TOP_HZ need and at least FLOOR_SAMPLES; a ring 10 m longer
     than the train, lengthened at the rail's cut-on modes and where its far side is not at rest)
     against one three times finer in time and twice as long a ring: z_sl within 0.1 %, delta_dyn
     within 0.5 % (the force has kinks where the wheel passes a rail node: the Timoshenko
@@ -369,9 +370,19 @@ def test_the_ring_is_longer_where_a_harmonic_meets_the_rails_cut_on_mode():
     lightly damped 2597 Hz mode at Floquet phase 0, a resonance sharp in the phase.  The default
     ring (45 bays) puts delta_dyn 0.6 % off a ring of 181; the default grid doubles the ring there
     (to 60 m at least) and is within 0.1 %, and leaves it alone 2 km/h lower, where no harmonic is
-    that close; a three-car train's longer ring is doubled too."""
-    m = periodic_model(SC)
+    that close; a three-car train's longer ring is doubled too.  The rule on a grid whose harmonics
+    reach the mode (41 instants at every speed, ``f_top`` = inf); the default grid's harmonics stop
+    short of the mode there (33 instants, to 2.45 kHz): its own ring, z_sl within 0.1 % and delta_dyn
+    within its 0.5 % (test_grid_converges) of 181 bays and 135 instants."""
+    import math
+
+    default = periodic_model(SC)
     v = 359.0 / 3.6
+    s = steady_state(default, v)
+    ref = steady_state(default, v, n_bays=181, n_samples=135)
+    assert not meets_cut_on(default.cell, v, s.n_samples) and s.n_bays == grid_sizes(default, v)[0]
+    assert abs(s.delta_dyn / ref.delta_dyn - 1) < 5e-3 and abs(s.z_sl / ref.z_sl - 1) < 1e-3
+    m = periodic_model(SC, f_top=math.inf)
     N0, M0 = grid_sizes(m, v)
     assert meets_cut_on(m.cell, v, M0) and not meets_cut_on(m.cell, 357.0 / 3.6, M0)
     s = steady_state(m, v)
@@ -381,7 +392,7 @@ def test_the_ring_is_longer_where_a_harmonic_meets_the_rails_cut_on_mode():
     assert abs(s.delta_dyn / ref.delta_dyn - 1) < 1e-3 and abs(s.z_sl / ref.z_sl - 1) < 1e-3
     assert steady_state(m, 357.0 / 3.6).n_bays == N0
     # three cars: their own ring (117 bays, 76 m) is 0.19 % off at 359.2 km/h; doubled, 0.00 %
-    m3 = periodic_model(SC.with_overrides({"consist.cars": 3}))
+    m3 = periodic_model(SC.with_overrides({"consist.cars": 3}), f_top=math.inf)
     v3 = 359.207 / 3.6
     N3 = grid_sizes(m3, v3)[0]
     s3 = steady_state(m3, v3)
@@ -636,8 +647,8 @@ def test_a_curve_on_threads_is_the_curve_on_one_thread_in_the_order_asked():
 def test_the_curves_rows_grid_by_grid_are_the_rows_of_each_steady_state(case):
     """periodic.curve.curve_rows (the speeds that share a grid in one kernel call, on threads)
     against row_of of each speed's own steady state (steady_state, one call a speed), value for
-    value: speeds whose grids differ (more instants near 99 km/h, a ring lengthened at the rail's
-    cut-on modes at 290-445 km/h), unsorted, a repeat; on a track with a tenth of the damping the
+    value: speeds whose grids differ (more instants near 99 km/h, fewer above 160 km/h; on the FAST
+    grid a ring lengthened at the rail's cut-on modes), unsorted, a repeat; on a track with a tenth of the damping the
     far side of the ring is not at rest at 450 km/h and that speed is solved again on longer rings."""
     from railviz.periodic.curve import curve_rows, row_of
     from railviz.periodic.solve import grid_sizes

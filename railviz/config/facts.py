@@ -34,6 +34,9 @@ def as_real(value):
     """``value`` as a Python int (any integer type: int, numpy.int64, ...) or float (any real type
     that converts to a float exactly: float, numpy.float32, a Fraction like 1/2, a Decimal, ...); None for
     anything else (bool and numpy.bool_, strings, a Fraction like 1/3, complex, None)."""
+    kind = type(value)
+    if kind is float or kind is int:     # the common case, without the abstract base classes' checks
+        return value
     if isinstance(value, decimal.Decimal) and value.is_finite():
         f = float(value)
         return f if decimal.Decimal(f) == value else None

@@ -78,6 +78,14 @@ F_MAX_HZ = 300.0         # harmonics of the sleeper-passing frequency up to this
 MIN_SAMPLES = 41         # ... and at least this many collocation instants per period (45: the
 #                          same at every speed of 40-450 km/h: at 40-75 km/h z_sl and delta_dyn
 #                          within 0.09 % of 301 instants, as with the 49-91 instants of 700 Hz)
+F_TOP_HZ = 1500.0        # ... but no more than the harmonics to this need [Hz] (math.inf: no cap), and at
+FLOOR_SAMPLES = 33       # least this many: above 160 km/h the 41 instants reach far beyond the track's
+#                          vertical dynamics (the pinned-pinned mode, ~1 kHz with the wheels).  Against 135
+#                          instants over 40-450 km/h every 1 km/h, z_sl stays within 0.072 % (ALN668) and
+#                          0.061 % (Manchester) above 150 km/h, 0.072 % and 0.103 % at worst (55 and 85 km/h, as
+#                          with 41 instants at every speed), delta_dyn 0.38 % and 0.76 % (0.31 % and 0.63 %), at
+#                          0.72x the work (sum of M^2 over the speeds); 25 instants at least put flat peaks off
+#                          by up to 10 km/h (z_sl varying 0.04 % over 30 km/h on a stiff subgrade)
 RING_MARGIN_M = 10.0     # the ring is at least this much longer than the train [m] ...
 RING_REST = 1e-2         # ... and longer still (doubled, :func:`steady_state_unlimited`) until the sleeper at
 #                          the ends of its passage window has come to rest within this fraction of its largest
@@ -217,6 +225,8 @@ class PeriodicModel:
     ring_margin: float = RING_MARGIN_M
     min_samples: int = MIN_SAMPLES
     max_ring_bays: int = MAX_RING_BAYS   # the longest ring the two rules of steady_state_unlimited go to
+    f_top: float = F_TOP_HZ              # ... but no more instants than harmonics to f_top need,
+    floor_samples: int = FLOOR_SAMPLES   # ... and at least this many (grid_sizes)
     grids: dict = field(default_factory=dict, init=False, compare=False, repr=False)   # _collocation by (N, M)
 
     @property
@@ -235,7 +245,8 @@ def static_wheel_loads(vm: VehicleModel) -> np.ndarray:
 
 
 def periodic_model(scenario, f_max: float = F_MAX_HZ, ring_margin: float = RING_MARGIN_M,
-                   min_samples: int = MIN_SAMPLES, max_ring_bays: int = MAX_RING_BAYS) -> PeriodicModel:
+                   min_samples: int = MIN_SAMPLES, max_ring_bays: int = MAX_RING_BAYS, f_top: float = F_TOP_HZ,
+                   floor_samples: int = FLOOR_SAMPLES) -> PeriodicModel:
     """Prepare ``scenario`` (name, path or Scenario) for :func:`steady_state`.  Its corrugation
     and [excitation] are not part of the linear steady state (a smooth rail, as the receptance);
     a zone or per-sleeper values are refused (the track must repeat every bay).  ``f_max`` [Hz],
@@ -247,11 +258,12 @@ def periodic_model(scenario, f_max: float = F_MAX_HZ, ring_margin: float = RING_
     the scenario's values (:meth:`Scenario.digest`) and grid: a curve asked for again (a bench's
     repeats, a dashboard going back to earlier settings) keeps its grids' collocation points."""
     sc = load_scenario(scenario)
-    key = (sc.digest(), float(f_max), float(ring_margin), int(min_samples), int(max_ring_bays))
+    key = (sc.digest(), float(f_max), float(ring_margin), int(min_samples), int(max_ring_bays), float(f_top),
+           int(floor_samples))
     with _MODELS_LOCK:
         got = _MODELS.get(key)
     if got is None:
-        got = _new_model(sc, f_max, ring_margin, min_samples, max_ring_bays)
+        got = _new_model(sc, *key[1:])
         with _MODELS_LOCK:
             _MODELS[key] = got
     return got
@@ -262,7 +274,7 @@ _MODELS = LRUCache(maxsize=MAX_MODELS)
 _MODELS_LOCK = threading.Lock()  # cachetools' caches are not thread-safe
 
 
-def _new_model(sc: Scenario, f_max, ring_margin, min_samples, max_ring_bays) -> PeriodicModel:
+def _new_model(sc: Scenario, f_max, ring_margin, min_samples, max_ring_bays, f_top, floor_samples) -> PeriodicModel:
     """:func:`periodic_model` built afresh."""
     bad = nonuniform_track(sc)
     if bad:
@@ -278,7 +290,7 @@ def _new_model(sc: Scenario, f_max, ring_margin, min_samples, max_ring_bays) -> 
     cell = bloch_cell(sc.track, s)
     return PeriodicModel(cell, vm, x / cell.bay, P, hertz_stiffness(s["hertz_coefficient"], P),
                          vm.static_wheel_load, float(x[-1]), float(f_max), float(ring_margin), int(min_samples),
-                         int(max_ring_bays))
+                         int(max_ring_bays), float(f_top), int(floor_samples))
 
 
 def grid_sizes(model: PeriodicModel, speed: float, max_samples: int | None = None) -> tuple[int, int]:
@@ -288,7 +300,10 @@ def grid_sizes(model: PeriodicModel, speed: float, max_samples: int | None = Non
     :func:`steady_state` lengthens it at the rail's cut-on modes, :func:`meets_cut_on`, and where
     the track's waves reach round it, :data:`RING_REST`; N does not depend on the speed)."""
     f0 = speed / model.cell.bay
-    M = _smooth_odd(max(model.min_samples, 2 * math.ceil(model.f_max / f0) + 1))
+    M = max(model.min_samples, 2 * math.ceil(model.f_max / f0) + 1)
+    if math.isfinite(model.f_top):
+        M = min(M, max(model.floor_samples, 2 * math.ceil(model.f_top / f0) + 1))
+    M = _smooth_odd(M)
     N = _smooth_odd(math.ceil((model.train_length + model.ring_margin) / model.cell.bay))
     return N, clear_samples(model.cell, speed, M, max_samples)
 
