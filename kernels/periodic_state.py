@@ -284,8 +284,9 @@ def curve_kernel(speeds, bay_length, N, M, bay, ground, points, vehicle, r_stati
     :func:`steady_state_kernel` at each speed into the workspace (lw, sw, force, fine, sleeper:
     overwritten speed by speed; ``rail`` and ``block`` are not written), and out[s] (n_s, 6) =
     :data:`CURVE_COLUMNS`: its status (0, or as :func:`steady_state_kernel` returns, the rest NaN),
-    delta_dyn = max fine[wheel] / r_static [-], z_sl = max sleeper [m], the interpolated forces' largest and least [N], and the
-    sleeper's far side (:func:`kernels.periodic.window_ends` over M instants [-])."""
+    delta_dyn = max fine[wheel] / r_static [-], z_sl = max sleeper [m], the interpolated forces'
+    largest and least [N], and the sleeper's far side (:func:`kernels.periodic.window_ends` over M
+    instants [-])."""
     for s in range(speeds.shape[0]):
         status = steady_state_kernel(speeds[s], bay_length, N, M, bay, ground, points, vehicle, lw, sw, force, rail,
                                      fine, sleeper, block, False)
