@@ -34,7 +34,6 @@ from .periodic import (
     modal_support_class,
     support_chain,
     wheel_receptance,
-    window_ends,
 )
 
 AXIS0 = np.array([0], np.int64)      # the FFTs' axes (rocket-fft takes them as arrays)
@@ -80,14 +79,19 @@ class LatticeWork(NamedTuple):
 
 
 class CollocationPoints(NamedTuple):
-    """The collocation points of one grid (N, M) (railviz.periodic.solve._collocation)."""
+    """The collocation points of one grid (N, M) (railviz.periodic.solve._collocation).  The wheels
+    come in n_c groups (one, or the train's wheel groups far enough apart that the rail does not
+    couple them, each on its own ring of N bays: railviz.periodic.solve.wheel_groups), each group's
+    points in a run of rows, its lattice coordinates from its own origin."""
 
     pos: np.ndarray          # (n_pts, 4) int64 lattice coordinates of each point's rail DOFs
     dof: np.ndarray          # (n_pts, 4) int64 their bay DOFs
     wgt: np.ndarray          # (n_pts, 4) their shape weights [-]
     cloc: np.ndarray         # (n_pts,) the rail's local compliance [m/N]
     diagonal: np.ndarray     # (n_pts,) cloc + 1 / k_H [m/N]
-    order: np.ndarray        # (n,) int64: the lattice offsets of the sleeper's history in time order
+    cut: np.ndarray          # (n_c + 1,) int64: group g's points are rows cut[g] .. cut[g + 1] - 1
+    place: np.ndarray        # (n_c, n) int64: where lattice offset eta of group g's sleeper history lies in
+    #                          the train's, in time order (its n_t entries; a group's n consecutive ones)
 
 
 class VehicleArrays(NamedTuple):
@@ -211,7 +215,7 @@ def lattice_histories_kernel(source, YcT, rows, factors, S, H, out):
 
 @jit
 def steady_state_kernel(speed, bay_length, N, M, bay, ground, points, vehicle, lw, sw, force, rail, fine,
-                        sleeper, block, full=True):
+                        sleeper, block, far, full=True):
     """The periodic steady state at ``speed`` [m/s] on the grid (N, M) (railviz.periodic.solve.
     steady_state): :func:`lattice_kernel`; the rail's Hill matrix at the collocation ``points``
     (:class:`CollocationPoints`; :func:`kernels.periodic.hill_rail_matrix`), plus the vehicle's
@@ -219,7 +223,10 @@ def steady_state_kernel(speed, bay_length, N, M, bay, ground, points, vehicle, l
     (:func:`kernels.periodic.collocation_system`); the dense solve with the wheels' mean forces
     fixed at their static loads; then force (nw, M) [N] and rail (nw, M) [m] at t = k T / M, fine
     (nw, up M) the forces trigonometrically interpolated (up = fine.shape[1] / M), and the
-    sleeper's and the block's histories (n,) [m] in time order (:func:`lattice_histories_kernel`).
+    sleeper's and the block's histories (n_t,) [m] in time order (:func:`lattice_histories_kernel`:
+    each wheel group's on its ring, the groups' added where they overlap); far[0] = the sleeper's
+    far side, the largest deflection of a group's over the first and last M entries of its window
+    relative to the largest of the train's (:func:`kernels.periodic.window_ends` for one group).
     lw, sw: workspace (:class:`LatticeWork`, :class:`SteadyWork`).  ``full`` False (a curve's row
     needs neither): ``rail`` and ``block`` are not written.  Returns 0, 1 if the track is
     singular at this speed, or 2 if the collocation system is (LAPACK's dense solve in place:
@@ -231,7 +238,18 @@ def steady_state_kernel(speed, bay_length, N, M, bay, ground, points, vehicle, l
     nh = n // 2 + 1
     nw = force.shape[0]
     n_pts = nw * M
-    hill_rail_matrix(lw.GT, n, M, bay.pair, points.pos, points.dof, points.wgt, sw.R_rail)
+    n_c = points.cut.shape[0] - 1
+    if n_c == 1:
+        hill_rail_matrix(lw.GT, n, M, bay.pair, points.pos, points.dof, points.wgt, sw.R_rail)
+    else:                                  # the rail couples the points of a group only
+        for i in range(n_pts):
+            for j in range(n_pts):
+                sw.R_rail[i, j] = 0.0
+        for g in range(n_c):
+            c0 = points.cut[g]
+            c1 = points.cut[g + 1]
+            hill_rail_matrix(lw.GT, n, M, bay.pair, points.pos[c0:c1], points.dof[c0:c1], points.wgt[c0:c1],
+                             sw.R_rail[c0:c1, c0:c1])
     vehicle_circulant_kernel(vehicle.K, vehicle.M, vehicle.C, vehicle.wheel_dof, 2.0 * np.pi * speed / bay_length,
                              sw.Hh, sw.Hc)
     collocation_system(sw.A, sw.R_rail, sw.Hc, points.diagonal, M)
@@ -253,18 +271,35 @@ def steady_state_kernel(speed, bay_length, N, M, bay, ground, points, vehicle, l
             for j in range(n_pts):
                 u += sw.R_rail[i, j] * x[j]
             rail[i // M, i % M] = u
-    # the sleeper of bay 0 over one ring period, and the block under it
-    lattice_source(points.pos, points.dof, points.wgt, x[:n_pts], sw.source)
+    # the sleeper of bay 0 over one ring period, and the block under it, group by group
     n_f = 2 if full else 1
     for q in range(nh):
         sw.factors[0, q] = lw.t_s[q]
         sw.factors[1, q] = lw.t_b[q] * lw.t_s[q]
-    lattice_histories_kernel(sw.source, lw.ZcT, bay.row0, sw.factors[:n_f], sw.S, sw.H[:n_f], sw.hist[:n_f])
-    for i in range(n):
-        sleeper[i] = sw.hist[0, points.order[i]]
-    if full:
-        for i in range(n):
-            block[i] = sw.hist[1, points.order[i]]
+    for i in range(sleeper.shape[0]):
+        sleeper[i] = 0.0
+        if full:
+            block[i] = 0.0
+    ends = 0.0
+    for g in range(n_c):
+        c0 = points.cut[g]
+        c1 = points.cut[g + 1]
+        lattice_source(points.pos[c0:c1], points.dof[c0:c1], points.wgt[c0:c1], x[c0:c1], sw.source)
+        lattice_histories_kernel(sw.source, lw.ZcT, bay.row0, sw.factors[:n_f], sw.S, sw.H[:n_f], sw.hist[:n_f])
+        place = points.place[g]
+        lo = place.min()
+        for e in range(n):
+            k = place[e]
+            h = sw.hist[0, e]
+            sleeper[k] += h
+            if (k - lo < M or k - lo >= n - M) and abs(h) > ends:
+                ends = abs(h)
+            if full:
+                block[k] += sw.hist[1, e]
+    top = 0.0
+    for i in range(sleeper.shape[0]):
+        top = max(top, abs(sleeper[i]))
+    far[0] = ends / top if top > 0.0 else 0.0
     # the forces' trigonometric interpolation (M odd: no Nyquist term)
     r2c(force, sw.Fk, AXIS1, True, 1.0, 1)
     sw.Y[:] = 0.0
@@ -278,18 +313,17 @@ CURVE_COLUMNS = ("status", "delta_dyn", "z_sl", "force_max", "force_min", "far_s
 
 @jit
 def curve_kernel(speeds, bay_length, N, M, bay, ground, points, vehicle, r_static, wheel, lw, sw, force, rail, fine,
-                 sleeper, block, out):
+                 sleeper, block, far, out):
     """The rows of a curve at ``speeds`` (n_s,) [m/s] on one grid (N, M), one kernel call for them all
     (railviz.periodic.curve.curve_rows: the GIL taken once a call, not once a speed):
     :func:`steady_state_kernel` at each speed into the workspace (lw, sw, force, fine, sleeper:
     overwritten speed by speed; ``rail`` and ``block`` are not written), and out[s] (n_s, 6) =
     :data:`CURVE_COLUMNS`: its status (0, or as :func:`steady_state_kernel` returns, the rest NaN),
     delta_dyn = max fine[wheel] / r_static [-], z_sl = max sleeper [m], the interpolated forces'
-    largest and least [N], and the sleeper's far side (:func:`kernels.periodic.window_ends` over M
-    instants [-])."""
+    largest and least [N], and the sleeper's far side (far[0] of :func:`steady_state_kernel` [-])."""
     for s in range(speeds.shape[0]):
         status = steady_state_kernel(speeds[s], bay_length, N, M, bay, ground, points, vehicle, lw, sw, force, rail,
-                                     fine, sleeper, block, False)
+                                     fine, sleeper, block, far, False)
         out[s, 0] = status
         if status != 0:
             for c in range(1, out.shape[1]):
@@ -299,4 +333,4 @@ def curve_kernel(speeds, bay_length, N, M, bay, ground, points, vehicle, r_stati
         out[s, 2] = sleeper.max()
         out[s, 3] = fine.max()
         out[s, 4] = fine.min()
-        out[s, 5] = window_ends(sleeper, M)
+        out[s, 5] = far[0]

@@ -15,6 +15,7 @@ from railviz.periodic.solve import (
     UPSAMPLE,
     PeriodicError,
     grid_sizes,
+    group_ring,
     meets_cut_on,
     moving_force_steady,
     periodic_model,
@@ -286,14 +287,77 @@ def test_grid_converges():
         m = periodic_model(name)
         for v in (60.0, 143.0, 248.0, 450.0):
             s = steady_state(m, v / 3.6)
-            r = steady_state(m, v / 3.6, n_bays=2 * s.n_bays + 1, n_samples=301)
+            r = steady_state(m, v / 3.6, n_bays=2 * grid_sizes(m, v / 3.6)[0] + 1, n_samples=301)
             assert abs(s.z_sl / r.z_sl - 1) < 1e-3, (name, v)
             assert abs(s.delta_dyn / r.delta_dyn - 1) < 5e-3, (name, v)
-            fine = steady_state(m, v / 3.6, n_samples=max(161, s.n_samples))
+            fine = steady_state(m, v / 3.6, n_bays=r.n_bays, n_samples=max(161, s.n_samples))
             assert abs(fine.delta_dyn / r.delta_dyn - 1) < 1e-3, (name, v)
             for grid in (FAST, LIVE):
                 f = steady_state(periodic_model(name, **grid), v / 3.6)
                 assert abs(f.z_sl / r.z_sl - 1) < 3e-3 and abs(f.delta_dyn / r.delta_dyn - 1) < 1e-2, (name, v)
+
+
+def test_wheel_groups_split_where_neighbouring_wheels_are_a_ring_margin_apart():
+    """solve.wheel_groups: a car's two bogies (13.5 m apart) are two groups, the bogies of two cars
+    that face each other across the coupling (5 m) one; on the layered-ground model's 60 m margin
+    one group; the groups' ring holds the longest group and GROUP_MARGIN ring margins."""
+    from railviz.analysis.ground_response import ground_model
+    from railviz.config.ground import load_soil
+    from railviz.periodic.solve import GROUP_MARGIN, wheel_groups
+
+    assert wheel_groups(np.array([0.0, 2.45, 15.95, 18.4]), 10.0) == ((0, 2), (2, 4))
+    assert wheel_groups(np.array([0.0, 2.45, 15.95, 18.4]), 20.0) == ((0, 4),)
+    assert wheel_groups(np.array([0.0]), 10.0) == ((0, 1),)
+    assert periodic_model(SC).groups == ((0, 2), (2, 4))
+    two = periodic_model(SC.with_overrides({"consist.cars": 2}))
+    assert two.groups == ((0, 2), (2, 6), (6, 8))
+    span = (two.wheel_q0[5] - two.wheel_q0[2]) * two.cell.bay
+    assert group_ring(two) * two.cell.bay >= span + GROUP_MARGIN * two.ring_margin        # 39 bays against 81
+    assert group_ring(two) % 2 == 1 and group_ring(two) < grid_sizes(two, 70.0)[0] / 2
+    assert ground_model(SC, load_soil("soft-clay"))[0].groups == ((0, 4),)
+
+
+@pytest.mark.parametrize("case, speeds_kmh", [("aln668", (60.0, 150.0, 248.0, 320.0, 385.0)),
+                                              ("manchester1", (143.0, 280.0, 395.0)), ("two cars", (100.0, 250.0))])
+def test_wheel_groups_on_their_own_rings_agree_with_one_ring_for_the_train(case, speeds_kmh):
+    """The default grid puts the wheel groups (bogies) each on its own ring, the rail coupling no
+    two groups (half the lattice for one car): against the train on one ring twice as long as its
+    own (the rail couples every wheel) with the same instants, z_sl within 0.01 % and delta_dyn
+    within 0.2 % (seen: 0.15 % for two cars at 250 km/h; the train's own ring: 0.006 % and 0.12 %);
+    the far side at rest within GROUP_REST."""
+    from railviz.periodic.solve import GROUP_REST
+
+    sc = {"manchester1": load_scenario("manchester1"), "two cars": SC.with_overrides({"consist.cars": 2})}.get(case, SC)
+    m = periodic_model(sc)
+    for v in speeds_kmh:
+        s = steady_state(m, v / 3.6)
+        assert s.info["groups"] == len(m.groups) > 1 and s.n_bays == group_ring(m) and s.info["far"] <= GROUP_REST
+        ref = steady_state(m, v / 3.6, n_bays=2 * grid_sizes(m, v / 3.6)[0] + 1, n_samples=s.n_samples)
+        assert ref.info["groups"] == 1
+        assert abs(s.z_sl / ref.z_sl - 1) < 1e-4, (case, v)
+        assert abs(s.delta_dyn / ref.delta_dyn - 1) < 2e-3, (case, v)
+
+
+def test_wheel_groups_share_one_ring_where_their_waves_reach_each_other():
+    """A track with a tenth of the paper's damping at 300 km/h: the sleeper at the ends of a
+    bogie's window still moves by more than GROUP_REST of its largest deflection, so the train is
+    solved on one ring (lengthened further as its far side asks), as curve_rows does too."""
+    from railviz.periodic.curve import curve_rows, row_of
+    from railviz.periodic.solve import GROUP_REST, _collocation, first_grid
+
+    low = {f"track.{k}": 0.1 * SC.track[k]
+           for k in ("pad_damping", "ballast_damping", "subgrade_damping", "ballast_shear_damping")}
+    m = periodic_model(SC.with_overrides(low))
+    v = 300.0 / 3.6
+    N, M, _, grouped = first_grid(m, v)
+    assert grouped
+    s = steady_state(m, v)
+    assert s.info["groups"] == 1 and s.n_bays >= grid_sizes(m, v)[0]
+    co = _collocation(m, N, M, True)
+    assert co.points.cut.size == 3                              # the first try had both bogies on their rings
+    row = curve_rows(m, [300.0])[0]
+    assert {k: x for k, x in row.items() if k != "wall_s"} == {k: x for k, x in row_of(s, 0.0).items() if k != "wall_s"}
+    assert GROUP_REST < 1e-2
 
 
 def test_the_ring_grows_until_a_lightly_damped_tracks_waves_have_died_out():
@@ -380,7 +444,7 @@ def test_the_ring_is_longer_where_a_harmonic_meets_the_rails_cut_on_mode():
     v = 359.0 / 3.6
     s = steady_state(default, v)
     ref = steady_state(default, v, n_bays=181, n_samples=135)
-    assert not meets_cut_on(default.cell, v, s.n_samples) and s.n_bays == grid_sizes(default, v)[0]
+    assert not meets_cut_on(default.cell, v, s.n_samples) and s.n_bays == group_ring(default)     # not doubled
     assert abs(s.delta_dyn / ref.delta_dyn - 1) < 5e-3 and abs(s.z_sl / ref.z_sl - 1) < 1e-3
     m = periodic_model(SC, f_top=math.inf)
     N0, M0 = grid_sizes(m, v)
@@ -390,7 +454,7 @@ def test_the_ring_is_longer_where_a_harmonic_meets_the_rails_cut_on_mode():
     short = steady_state(m, v, n_bays=N0, n_samples=s.n_samples)
     assert s.n_bays > 2 * N0 and abs(short.delta_dyn / ref.delta_dyn - 1) > 4e-3
     assert abs(s.delta_dyn / ref.delta_dyn - 1) < 1e-3 and abs(s.z_sl / ref.z_sl - 1) < 1e-3
-    assert steady_state(m, 357.0 / 3.6).n_bays == N0
+    assert steady_state(m, 357.0 / 3.6).n_bays == group_ring(m)          # its bogies on their own rings
     # three cars: their own ring (117 bays, 76 m) is 0.19 % off at 359.2 km/h; doubled, 0.00 %
     m3 = periodic_model(SC.with_overrides({"consist.cars": 3}), f_top=math.inf)
     v3 = 359.207 / 3.6
@@ -541,12 +605,14 @@ def _direct_steady_state(model, speed, ground=None):
     (no mirror symmetry, no kernel layout, no sparse kernels): the full kernel g(a, b, eta) by
     numpy's inverse real FFT, the Hill matrix by a gather over it, the vehicle's circulant from
     numpy.linalg.solve of its dynamic stiffness, the bordered system by numpy.linalg.solve and the
-    sleeper's and the block's histories by circular convolution.  Returns (forces, rail under the
-    wheels, sleeper, block) with the collocation points (positions, shape weights) as input."""
-    from railviz.periodic.solve import _collocation, bloch_inverse_conj, grid_sizes
+    sleeper's and the block's histories by circular convolution; where the grid puts the wheel
+    groups on their own rings, the Hill matrix between two groups' points 0 and each group's
+    histories added where :func:`_collocation` places them.  Returns (forces, rail under the wheels,
+    sleeper, block) with the collocation points (positions, shape weights, groups) as input."""
+    from railviz.periodic.solve import _collocation, bloch_inverse_conj, first_grid
 
     cell, vm = model.cell, model.vehicle
-    N, M = grid_sizes(model, speed)
+    N, M, _, grouped = first_grid(model, speed, ground=ground)
     n, n_r, nw = N * M, model.cell.n_rail, model.n_wheels
     q = np.arange(n // 2 + 1)
     theta, omega = -2 * np.pi * q / N, 2 * np.pi * speed / (cell.bay * N) * q
@@ -554,10 +620,12 @@ def _direct_steady_state(model, speed, ground=None):
     rows, cols = np.divmod(np.arange(n_r * n_r), n_r)
     Z = np.conj(bloch_inverse_conj(cell, N, theta, omega, k_s, rows, cols)).reshape(n_r, n_r, -1)
     g = np.fft.irfft(np.conj(Z), n, axis=-1)                     # g[a, b, eta]
-    co = _collocation(model, N, M).points
+    co = _collocation(model, N, M, grouped).points
     pos, dof, wgt = co.pos, co.dof, co.wgt
     k = (pos[:, None, :, None] - pos[None, :, None, :]) % n
     R = np.einsum("id,je,ijde->ij", wgt, wgt, g[dof[:, None, :, None], dof[None, :, None, :], k])
+    group = np.searchsorted(co.cut, np.arange(nw * M), side="right") - 1
+    R[group[:, None] != group[None, :]] = 0.0
     P = (M - 1) // 2
     h = np.zeros((P + 1, nw, nw), complex)
     for p in range(1, P + 1):
@@ -578,13 +646,17 @@ def _direct_steady_state(model, speed, ground=None):
     rhs[m:] = model.static_load
     F = np.linalg.solve(A, rhs)[:m]
     rail = R @ F + co.cloc * F
-    src = np.zeros((n_r, n))
-    np.add.at(src, (dof, pos), wgt * F[:, None])
     out = []
     for f in (t_s, t_s * t_b):
         kern = np.fft.irfft(f * Z[0], n, axis=-1)[:, (-np.arange(n)) % n]     # g_r(eta), e^{-i ...} convention
-        hist = np.fft.irfft((np.fft.rfft(kern, axis=-1) * np.fft.rfft(src, axis=-1)).sum(axis=0), n)
-        out.append(hist[co.order])
+        train = np.zeros(co.place.max() + 1)
+        for c, place in enumerate(co.place):
+            mine = group == c
+            src = np.zeros((n_r, n))
+            np.add.at(src, (dof[mine], pos[mine]), wgt[mine] * F[mine, None])
+            hist = np.fft.irfft((np.fft.rfft(kern, axis=-1) * np.fft.rfft(src, axis=-1)).sum(axis=0), n)
+            np.add.at(train, place, hist)
+        out.append(train)
     return F.reshape(nw, M), rail.reshape(nw, M), out[0], out[1]
 
 

@@ -16,6 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from railviz.periodic.solve import (
+    GROUP_REST,
     RING_REST,
     PeriodicError,
     PeriodicModel,
@@ -111,7 +112,7 @@ def steady_states(model: PeriodicModel, speeds_kmh, workers: int | None = None, 
 
 
 def _guided(order: list, grid: list, workers: int) -> list:
-    """Tasks (N, M, [speed indices]) of ``order`` (the speeds' indices, the largest grids first) cut
+    """Tasks (N, M, grouped, [speed indices]) of ``order`` (the speeds' indices, the largest grids first) cut
     where the grid changes, each as large as the speeds left allow a share of (left / (2 workers),
     at least 1, at most :data:`CHUNK`; OpenMP's guided schedule): few kernel calls while the queue
     is long, single speeds at its end, so that the threads finish together."""
@@ -141,15 +142,15 @@ def curve_rows(model: PeriodicModel, speeds_kmh, workers: int | None = None, pro
     speeds = _checked_speeds(speeds_kmh)
     workers = default_workers() if workers is None else max(1, int(workers))
     nw = model.n_wheels
-    grid = [first_grid(model, v / 3.6)[:2] for v in speeds]
+    grid = [(N, M, grouped) for N, M, _, grouped in (first_grid(model, v / 3.6) for v in speeds)]
     tasks = _guided(sorted(range(len(speeds)), key=lambda i: (-grid[i][0] * grid[i][1], grid[i], i)), grid, workers)
     got: dict = {}
     done = [0]
 
     def do(task):
-        N, M, idx = task
+        N, M, grouped, idx = task
         t0 = time.perf_counter()
-        out = curve_on_grid(model, np.array([speeds[i] / 3.6 for i in idx]), N, M)
+        out = curve_on_grid(model, np.array([speeds[i] / 3.6 for i in idx]), N, M, grouped)
         wall = (time.perf_counter() - t0) / len(idx)
         for k, i in enumerate(idx):
             got[i] = (out[k], wall, M)
@@ -163,10 +164,11 @@ def curve_rows(model: PeriodicModel, speeds_kmh, workers: int | None = None, pro
         (status, delta_dyn, z_sl, f_max, f_min, far), wall, M = got[i]
         if status != 0:
             raise _singular(v / 3.6)
-        if far > RING_REST:                        # the track's waves reach round the ring: longer rings
+        if far > (GROUP_REST if grid[i][2] else RING_REST):   # the track's waves reach round the ring, or from one
+            #                                                    wheel group to the next: one ring, longer rings
             t0 = time.perf_counter()
             with one_blas_thread():
-                state = steady_state_unlimited(model, v / 3.6)
+                state = steady_state_unlimited(model, v / 3.6, groups=False)     # the train on one ring
             if unsettled is not None and state.unsettled:
                 unsettled.append(round(state.speed * 3.6, 6))
             rows.append(row_of(state, wall + time.perf_counter() - t0))

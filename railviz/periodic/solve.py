@@ -58,7 +58,7 @@ from railviz.model.bloch import BlochCell, bloch_cell
 from railviz.model.coupled import hertz_stiffness
 from railviz.model.vehicle import VehicleModel, assemble_train
 from railviz_kernels.lapack import PIVOT
-from railviz_kernels.periodic import HILL_RUN, contact_samples, hill_rail_matrix, lattice_source, window_ends
+from railviz_kernels.periodic import HILL_RUN, contact_samples, hill_rail_matrix, lattice_source
 from railviz_kernels.periodic_state import (
     CURVE_COLUMNS,
     CollocationPoints,
@@ -87,6 +87,9 @@ FLOOR_SAMPLES = 33       # least this many: above 160 km/h the 41 instants reach
 #                          0.72x the work (sum of M^2 over the speeds); 25 instants at least put flat peaks off
 #                          by up to 10 km/h (z_sl varying 0.04 % over 30 km/h on a stiff subgrade)
 RING_MARGIN_M = 10.0     # the ring is at least this much longer than the train [m] ...
+GROUP_REST = 2e-3        # wheel groups on their own rings (wheel_groups) where the sleeper at the ends of a
+#                          group's window has come to rest within this (about 1e-3 on the paper's tracks below
+#                          400 km/h); one ring for the train where it has not: the groups ride each other's waves
 RING_REST = 1e-2         # ... and longer still (doubled, :func:`steady_state_unlimited`) until the sleeper at
 #                          the ends of its passage window has come to rest within this fraction of its largest
 #                          deflection (a lightly damped track carries its waves further than 10 m)
@@ -227,11 +230,22 @@ class PeriodicModel:
     max_ring_bays: int = MAX_RING_BAYS   # the longest ring the two rules of steady_state_unlimited go to
     f_top: float = F_TOP_HZ              # ... but no more instants than harmonics to f_top need,
     floor_samples: int = FLOOR_SAMPLES   # ... and at least this many (grid_sizes)
+    groups: tuple = ((0, 1),)            # wheel_groups: (first, last + 1) wheel of each, front to back
     grids: dict = field(default_factory=dict, init=False, compare=False, repr=False)   # _collocation by (N, M)
 
     @property
     def n_wheels(self) -> int:
         return self.wheel_q0.size
+
+    @functools.cached_property
+    def train_ring(self) -> int:
+        """The train's ring [bays]: ``ring_margin`` longer than the train (odd, fast FFT factors)."""
+        return _smooth_odd(math.ceil((self.train_length + self.ring_margin) / self.cell.bay))
+
+    @functools.cached_property
+    def group_ring(self) -> int:
+        """:func:`group_ring` (once per model)."""
+        return group_ring(self)
 
 
 def static_wheel_loads(vm: VehicleModel) -> np.ndarray:
@@ -290,7 +304,35 @@ def _new_model(sc: Scenario, f_max, ring_margin, min_samples, max_ring_bays, f_t
     cell = bloch_cell(sc.track, s)
     return PeriodicModel(cell, vm, x / cell.bay, P, hertz_stiffness(s["hertz_coefficient"], P),
                          vm.static_wheel_load, float(x[-1]), float(f_max), float(ring_margin), int(min_samples),
-                         int(max_ring_bays), float(f_top), int(floor_samples))
+                         int(max_ring_bays), float(f_top), int(floor_samples), wheel_groups(x, ring_margin))
+
+
+def wheel_groups(x: np.ndarray, gap: float) -> tuple:
+    """The wheels at offsets ``x`` (n_w,) [m] (sorted) in groups, split where two neighbours are at
+    least ``gap`` [m] apart: ((first, last + 1), ...).  The rail does not couple two groups: a
+    wheel's rail deflection at that distance is below what the ring already leaves out (the ring
+    is ``ring_margin`` longer than what it holds, so the track's waves from one end reach the other
+    across that margin; the sleeper at its far side is checked to be at rest, :data:`RING_REST`),
+    and each group is solved on its own ring, one ring for all (:func:`group_ring`): a car's two
+    bogies on rings of 21 bays instead of one of 45 (half the lattice, half the Hill matrix), the
+    vehicle coupling them as before."""
+    cuts = [0] + [i + 1 for i in range(len(x) - 1) if x[i + 1] - x[i] >= gap] + [len(x)]
+    return tuple((a, b) for a, b in zip(cuts[:-1], cuts[1:]))
+
+
+GROUP_MARGIN = 1.4       # the wheel groups' ring is this many ring_margin longer than the longest group
+
+
+def group_ring(model: PeriodicModel) -> int:
+    """The ring [bays] of the wheel groups (:func:`wheel_groups`): :data:`GROUP_MARGIN` ``ring_margin``
+    longer than the longest (odd, fast FFT factors).  Longer than the train's ring's margin: round
+    the train's ring come the waves between its first and last wheels, round a group's its own
+    wheels' (ALN668's and Manchester's bogies: 27 bays; at the paper's 83 speeds against one ring of
+    181 bays, delta_dyn within 0.11 % and 0.10 %, z_sl within 0.003 %, as the train's rings of 45 and
+    49 bays: 0.075 % and 0.11 %, 0.006 %; with 21 bays, ring_margin longer, 0.19 % and 0.16 %)."""
+    q = model.wheel_q0
+    span = max(q[b - 1] - q[a] for a, b in model.groups) * model.cell.bay
+    return _smooth_odd(math.ceil((span + GROUP_MARGIN * model.ring_margin) / model.cell.bay))
 
 
 def grid_sizes(model: PeriodicModel, speed: float, max_samples: int | None = None) -> tuple[int, int]:
@@ -304,8 +346,7 @@ def grid_sizes(model: PeriodicModel, speed: float, max_samples: int | None = Non
     if math.isfinite(model.f_top):
         M = min(M, max(model.floor_samples, 2 * math.ceil(model.f_top / f0) + 1))
     M = _smooth_odd(M)
-    N = _smooth_odd(math.ceil((model.train_length + model.ring_margin) / model.cell.bay))
-    return N, clear_samples(model.cell, speed, M, max_samples)
+    return model.train_ring, clear_samples(model.cell, speed, M, max_samples)
 
 
 # the lattice's highest whole harmonic kept out of EDGE_CLEAR[0] x each lightly damped rail mode at phase 0,
@@ -585,6 +626,7 @@ def _lattice_source(pos, dof, wgt, F, n_rail: int, n: int, work=_fresh) -> np.nd
     return out
 
 
+@functools.lru_cache(maxsize=4096)
 def _smooth_odd(n: int) -> int:
     """The least odd number >= n whose prime factors are at most 13 (fast FFT lengths)."""
     n = max(int(n), 1) | 1
@@ -619,19 +661,23 @@ def steady_state(model: PeriodicModel, speed: float, n_bays: int | None = None, 
 
 
 def steady_state_unlimited(model: PeriodicModel, speed: float, n_bays: int | None = None,
-                           n_samples: int | None = None, ground=None) -> SteadyState:
-    """:func:`steady_state` without the BLAS thread limit."""
-    N, M, adapt = first_grid(model, speed, n_bays, n_samples, ground)
-    state = _solve(model, speed, N, M, ground)
+                           n_samples: int | None = None, ground=None, groups: bool = True) -> SteadyState:
+    """:func:`steady_state` without the BLAS thread limit (``groups`` False: the train on one ring
+    from the start, :func:`first_grid`)."""
+    N, M, adapt, grouped = first_grid(model, speed, n_bays, n_samples, ground, groups)
+    state = _solve(model, speed, N, M, ground, grouped)
     return ring_at_rest(model, state, adapt, ground)
 
 
 def first_grid(model: PeriodicModel, speed: float, n_bays: int | None = None, n_samples: int | None = None,
-               ground=None) -> tuple[int, int, bool]:
-    """(N, M, adapt): the grid :func:`steady_state_unlimited` solves on first at ``speed`` [m/s]
-    (:func:`grid_sizes`, or ``n_bays``, ``n_samples``; the ring lengthened where a harmonic meets
-    the rail's cut-on modes, :func:`meets_cut_on`), and whether the ring is the grid's own
-    (``adapt``: then lengthened further while its far side is not at rest, :func:`ring_at_rest`).
+               ground=None, groups: bool = True) -> tuple[int, int, bool, bool]:
+    """(N, M, adapt, grouped): the grid :func:`steady_state_unlimited` solves on first at ``speed``
+    [m/s] (:func:`grid_sizes`, or ``n_bays``, ``n_samples``; the ring lengthened where a harmonic
+    meets the rail's cut-on modes, :func:`meets_cut_on`), whether the ring is the grid's own
+    (``adapt``: then lengthened further while its far side is not at rest, :func:`ring_at_rest`),
+    and whether its wheel groups are each on their own ring (``grouped``, :func:`wheel_groups`: the
+    grid's own ring, no soil, more than one group, no cut-on mode, ``groups``; N is then
+    :func:`group_ring`).
     A one-line :class:`PeriodicError` for what cannot be solved."""
     if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
         raise PeriodicError(f"speed = {speed!r} m/s is not allowed: must be a number > 0")
@@ -652,12 +698,14 @@ def first_grid(model: PeriodicModel, speed: float, n_bays: int | None = None, n_
         raise PeriodicError(f"n_bays = {N} is not allowed: the ring ({N * cell.bay:g} m) must be longer than the "
                             f"train ({model.train_length:g} m)")
     adapt = not n_bays and ground is None          # the grid's own ring, not one asked for or a soil's
+    if groups and adapt and len(model.groups) > 1 and not meets_cut_on(cell, speed, M):
+        return model.group_ring, M, adapt, True
     if adapt and meets_cut_on(cell, speed, M):
         # its Floquet phases closer together: twice the ring and at least CUT_ON_RING_M (a 3-car train's
         # 117 bays were 0.19 % off at 359 km/h, 243 bays 0.00 %)
         longer = _smooth_odd(max(2 * N + 1, math.ceil(CUT_ON_RING_M / cell.bay)))
         N = longer if _ring_fits(model, longer, M) else N
-    return N, M, adapt
+    return N, M, adapt, False
 
 
 def _ring_fits(model: PeriodicModel, n: int, M: int) -> bool:
@@ -671,6 +719,10 @@ def ring_at_rest(model: PeriodicModel, state: SteadyState, adapt: bool, ground=N
     doubled until it is (or until the rules' bounds); ``info["far_side"]`` set."""
     far = _unrest(state)
     N, M = state.n_bays, state.n_samples
+    if adapt and far > GROUP_REST and state.info["groups"] > 1:
+        N = grid_sizes(model, state.speed)[0]     # the waves reach from one wheel group to the next: one ring
+        state = _solve(model, state.speed, N, M, ground)
+        far = _unrest(state)
     while adapt and far > RING_REST and _ring_fits(model, _smooth_odd(2 * N + 1), M):
         N = _smooth_odd(2 * N + 1)           # the waves reach around the ring: lengthen it
         state = _solve(model, state.speed, N, M, ground)
@@ -710,43 +762,47 @@ def meets_cut_on(cell: BlochCell, speed: float, M: int) -> bool:
 
 def _unrest(state: SteadyState) -> float:
     """The sleeper's largest deflection over the first and last bay of its passage window (the ring's
-    far side, half the ring from the train's middle) relative to its largest: about 1e-3 on a ring 10
-    m longer than the train of the paper's tracks; larger where the track's waves reach round the ring."""
-    return window_ends(state.sleeper_deflection, state.n_samples)
+    far side, half the ring from the train's middle; each wheel group's, on its own ring) relative to
+    its largest: about 1e-3 on a ring 10 m longer than the train of the paper's tracks; larger where
+    the track's waves reach round the ring."""
+    return state.info["far"]
 
 
-def _solve(model: PeriodicModel, speed: float, N: int, M: int, ground) -> SteadyState:
-    """The steady state on the grid (N, M) (checked by :func:`steady_state_unlimited`)."""
+def _solve(model: PeriodicModel, speed: float, N: int, M: int, ground, grouped: bool = False) -> SteadyState:
+    """The steady state on the grid (N, M) (checked by :func:`steady_state_unlimited`), the wheel
+    groups each on its own ring if ``grouped``."""
     cell, nw = model.cell, model.n_wheels
     bay = _bay_arrays(cell, N)
-    co = _collocation(model, N, M)
+    co = _collocation(model, N, M, grouped)
     lw, sw = _workspace().kernel_arrays(bay, cell.n_rail, nw, N, M)
     F, rail = np.empty((nw, M)), np.empty((nw, M))
     fine = np.empty((nw, M * UPSAMPLE))
-    h, hb = np.empty(N * M), np.empty(N * M)
+    h, hb, far = np.empty(co.tau.size), np.empty(co.tau.size), np.empty(1)
     try:
         status = steady_state_kernel(float(speed), cell.bay, N, M, bay, _ground_values(ground, speed, cell, N, M),
-                                     co.points, _vehicle_arrays(model), lw, sw, F, rail, fine, h, hb)
+                                     co.points, _vehicle_arrays(model), lw, sw, F, rail, fine, h, hb, far)
     except np.linalg.LinAlgError:
         status = 1                     # the collocation system singular: an undamped resonance of the coupled system
     if status:
         raise _singular(speed)
     state = SteadyState(float(speed), cell.bay / speed, F, model.static_load, model.r_static, co.tau / speed, h, N,
-                        M, rail, {"f_max_hz": model.f_max, "ring_m": N * cell.bay}, hb)
+                        M, rail, {"f_max_hz": model.f_max, "ring_m": N * cell.bay, "groups": co.points.cut.size - 1,
+                                  "far": float(far[0])}, hb)
     fine.flags.writeable = False
     state._fine[UPSAMPLE] = fine
     return state
 
 
-def curve_on_grid(model: PeriodicModel, speeds: np.ndarray, N: int, M: int) -> np.ndarray:
+def curve_on_grid(model: PeriodicModel, speeds: np.ndarray, N: int, M: int, grouped: bool = False) -> np.ndarray:
     """(n_s, 6) the curve's values at ``speeds`` (n_s,) [m/s] on the grid (N, M) (checked by
-    :func:`first_grid`), one kernel call for them all (:func:`railviz_kernels.periodic_state.
-    curve_kernel`; columns :data:`CURVE_COLUMNS`, a row of NaN after a nonzero status) in this
-    thread's workspace: what a sweep's row needs of each steady state, without a
-    :class:`SteadyState` for each (the Python around one kernel call a speed was 6 % of a curve)."""
+    :func:`first_grid`; the wheel groups each on its own ring if ``grouped``), one kernel call for
+    them all (:func:`railviz_kernels.periodic_state.curve_kernel`; columns :data:`CURVE_COLUMNS`, a
+    row of NaN after a nonzero status) in this thread's workspace: what a sweep's row needs of each
+    steady state, without a :class:`SteadyState` for each (the Python around one kernel call a speed
+    was 6 % of a curve)."""
     cell, nw = model.cell, model.n_wheels
     bay = _bay_arrays(cell, N)
-    co = _collocation(model, N, M)
+    co = _collocation(model, N, M, grouped)
     ws = _workspace()
     lw, sw = ws.kernel_arrays(bay, cell.n_rail, nw, N, M)
     big = N * M > KEEP_LATTICE
@@ -755,7 +811,7 @@ def curve_on_grid(model: PeriodicModel, speeds: np.ndarray, N: int, M: int) -> n
     curve_kernel(np.ascontiguousarray(speeds, float), cell.bay, N, M, bay, _NO_GROUND, co.points,
                  _vehicle_arrays(model), model.r_static, WHEEL, lw, sw, work("curve F", (nw, M)),
                  work("curve rail", (nw, M)), work("curve fine", (nw, M * UPSAMPLE)),
-                 work("curve sleeper", (N * M,)), work("curve block", (N * M,)), out)
+                 work("curve sleeper", (co.tau.size,)), work("curve block", (co.tau.size,)), np.empty(1), out)
     return out
 
 
@@ -786,35 +842,49 @@ class _Collocation(NamedTuple):
     """What the collocation of :func:`steady_state_unlimited` needs of the grid (N, M) alone."""
 
     points: CollocationPoints  # the points' lattice coordinates (mod N M), DOFs, weights, compliances
-    tau: np.ndarray           # (N M,) V t [m] of the sleeper's history in time order (points.order)
+    tau: np.ndarray           # (n_t,) V t [m] of the sleeper's history in time order (points.place)
 
 
-def _collocation(model: PeriodicModel, N: int, M: int) -> _Collocation:
-    """The speed-independent part of the collocation on the grid (N, M), computed once per grid."""
-    got = model.grids.get((N, M))
+def _collocation(model: PeriodicModel, N: int, M: int, grouped: bool = False) -> _Collocation:
+    """The speed-independent part of the collocation on the grid (N, M), computed once per grid:
+    the train's wheels on one ring, or (``grouped``) each wheel group (:func:`wheel_groups`) on its
+    own, from its own origin (the bay of its first wheel)."""
+    got = model.grids.get((N, M, grouped))
     if got is not None:
         return got
     cell, nw = model.cell, model.n_wheels
     n_pts, n = nw * M, N * M
+    groups = model.groups if grouped else ((0, nw),)
     pos = np.empty((n_pts, 4), np.int64)
     dof = np.empty((n_pts, 4), np.int64)
     wgt = np.empty((n_pts, 4))
     cloc = np.empty(n_pts)
-    contact_samples(model.wheel_q0, M, cell.n_elements, cell.element_length, cell.phi, cell.EI, cell.kGA,
-                    pos, dof, wgt, cloc)
-    pos %= n
     # h[eta] is the sleeper of cell c at instant k with eta = c M - k: sleeper 0 at t = -eta T / M.
-    # Wheel 1 (q0 = 0) is over sleeper 0 at t = 0, the wheels ahead passed it before: the passage
-    # is centred in a window of one ring period (V t in metres: the same at every speed)
-    ring, centre = N * cell.bay, -0.5 * model.train_length
-    tau = np.arange(n) * cell.bay / M
-    tau = (tau - centre + 0.5 * ring) % ring - 0.5 * ring + centre
-    order = np.roll(np.arange(n), -int(np.argmin(tau)))      # tau wraps once: a rotation sorts it
-    back = (-np.arange(n)) % n
+    # A group's first wheel (q0 = its origin) is over sleeper 0 at t = 0, the wheels ahead passed it
+    # before: the group's passage is centred in a window of one ring period (V t in metres: the same
+    # at every speed), and the train's first wheel passes sleeper 0 its origin's bays later
+    ring, taus = N * cell.bay, []
+    for a, b in groups:
+        origin = math.floor(model.wheel_q0[a])
+        q = np.ascontiguousarray(model.wheel_q0[a:b] - origin)
+        rows = slice(a * M, b * M)
+        contact_samples(q, M, cell.n_elements, cell.element_length, cell.phi, cell.EI, cell.kGA,
+                        pos[rows], dof[rows], wgt[rows], cloc[rows])
+        centre = -0.5 * (q[0] + q[-1]) * cell.bay
+        tau = ((-np.arange(n)) % n) * cell.bay / M          # at lattice offset eta
+        taus.append((tau - centre + 0.5 * ring) % ring - 0.5 * ring + centre - origin * cell.bay)
+    pos %= n
+    k = [np.rint(t * M / cell.bay).astype(np.int64) for t in taus]
+    k0 = min(int(x.min()) for x in k)
+    n_t = max(int(x.max()) for x in k) - k0 + 1
+    place = np.stack([x - k0 for x in k])
+    tau = (k0 + np.arange(n_t)) * cell.bay / M
+    for t, p in zip(taus, place):
+        tau[p] = t
     diagonal = cloc + np.repeat(1.0 / model.hertz, M)
-    got = _Collocation(CollocationPoints(pos, dof, wgt, cloc, diagonal, np.ascontiguousarray(back[order], np.int64)),
-                       tau[order])
-    model.grids[(N, M)] = got
+    cut = np.array([a * M for a, _ in groups] + [n_pts], np.int64)
+    got = _Collocation(CollocationPoints(pos, dof, wgt, cloc, diagonal, cut, place), tau)
+    model.grids[(N, M, grouped)] = got
     return got
 
 
