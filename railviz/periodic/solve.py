@@ -21,9 +21,12 @@ through the bay's variation of the receptance under a moving wheel (Hill's metho
 per wheel, the vehicle entering through its wheel receptance at the harmonics p omega_0 and the
 wheels' mean forces fixed by the vehicle's statics.  No time stepping, no start transient, no
 line ends.  The grid sizes are chosen from two physical lengths (:func:`grid_sizes`): the
-harmonics up to ``f_max`` [Hz] and a ring ``ring_margin`` [m] longer than the train, lengthened
-where a harmonic meets the rail's cut-on modes (:func:`meets_cut_on`) and doubled until the
-sleeper on the ring's far side is at rest (:data:`RING_REST`).
+harmonics up to ``f_max`` [Hz] (but none beyond ``f_top``) and a ring ``ring_margin`` [m] longer
+than the train, lengthened where a harmonic meets the rail's cut-on modes (:func:`meets_cut_on`)
+and doubled until the sleeper on the ring's far side is at rest (:data:`RING_REST`).  Wheel groups
+far enough apart that the rail does not couple them (a car's bogies: :func:`wheel_groups`) are
+each solved on a shorter ring of their own (:func:`group_ring`), the vehicle coupling them, where
+their far sides are at rest within :data:`GROUP_REST`.
 
 **One kernel call a speed** (:func:`railviz_kernels.periodic_state.steady_state_kernel`): the
 lattice's kernel, the Hill matrix, the vehicle's circulant, the dense solve, the sleeper's history and
