@@ -135,8 +135,9 @@ def curve_rows(model: PeriodicModel, speeds_kmh, workers: int | None = None, pro
     (:func:`railviz.periodic.solve.first_grid`) in kernel calls of up to :data:`CHUNK` speeds
     (:func:`railviz.periodic.solve.curve_on_grid`: no :class:`SteadyState` for each), the calls on
     ``workers`` threads, the largest grids first; ``wall_s`` of a row is its share of its call's
-    time.  A speed whose ring's far side is not at rest (:data:`RING_REST`) is solved again on its
-    own, on longer rings (:func:`steady_state_unlimited`).  The speeds [km/h] whose ring stayed
+    time.  A speed whose ring's far side is not at rest (:data:`RING_REST`; :data:`GROUP_REST` for
+    the wheel groups' rings) is solved again on its own, the train on one ring, on longer rings
+    (:func:`steady_state_unlimited`), in the thread that computed it.  The speeds [km/h] whose ring stayed
     short of rest at its bounds are added to ``unsettled`` if given; ``progress(done, total)``
     after each call."""
     speeds = _checked_speeds(speeds_kmh)
@@ -153,7 +154,17 @@ def curve_rows(model: PeriodicModel, speeds_kmh, workers: int | None = None, pro
         out = curve_on_grid(model, np.array([speeds[i] / 3.6 for i in idx]), N, M, grouped)
         wall = (time.perf_counter() - t0) / len(idx)
         for k, i in enumerate(idx):
-            got[i] = (out[k], wall, M)
+            status, delta_dyn, z_sl, f_max, f_min, far = out[k]
+            if status != 0:
+                got[i] = None
+            elif far > (GROUP_REST if grouped else RING_REST):
+                # the track's waves reach round the ring, or from one wheel group to the next: the train on
+                # one ring, longer rings (in this thread, beside the other threads' calls)
+                t1 = time.perf_counter()
+                got[i] = steady_state_unlimited(model, speeds[i] / 3.6, groups=False)
+                got[i] = (got[i], row_of(got[i], wall + time.perf_counter() - t1))
+            else:
+                got[i] = (None, _row(speeds[i] / 3.6, delta_dyn, z_sl, f_max, f_min, wall, nw * M))
         done[0] += len(idx)
         if progress is not None:
             progress(done[0], len(speeds))
@@ -161,19 +172,12 @@ def curve_rows(model: PeriodicModel, speeds_kmh, workers: int | None = None, pro
     _on_threads(tasks, do, workers)
     rows = []
     for i, v in enumerate(speeds):
-        (status, delta_dyn, z_sl, f_max, f_min, far), wall, M = got[i]
-        if status != 0:
+        if got[i] is None:
             raise _singular(v / 3.6)
-        if far > (GROUP_REST if grid[i][2] else RING_REST):   # the track's waves reach round the ring, or from one
-            #                                                    wheel group to the next: one ring, longer rings
-            t0 = time.perf_counter()
-            with one_blas_thread():
-                state = steady_state_unlimited(model, v / 3.6, groups=False)     # the train on one ring
-            if unsettled is not None and state.unsettled:
-                unsettled.append(round(state.speed * 3.6, 6))
-            rows.append(row_of(state, wall + time.perf_counter() - t0))
-            continue
-        rows.append(_row(v / 3.6, delta_dyn, z_sl, f_max, f_min, wall, nw * M))
+        state, row = got[i]
+        if state is not None and unsettled is not None and state.unsettled:
+            unsettled.append(round(state.speed * 3.6, 6))
+        rows.append(row)
     return rows
 
 
