@@ -233,12 +233,16 @@ class PeriodicModel:
     max_ring_bays: int = MAX_RING_BAYS   # the longest ring the two rules of steady_state_unlimited go to
     f_top: float = F_TOP_HZ              # ... but no more instants than harmonics to f_top need,
     floor_samples: int = FLOOR_SAMPLES   # ... and at least this many (grid_sizes)
-    groups: tuple = ((0, 1),)            # wheel_groups: (first, last + 1) wheel of each, front to back
     grids: dict = field(default_factory=dict, init=False, compare=False, repr=False)   # _collocation by (N, M)
 
     @property
     def n_wheels(self) -> int:
         return self.wheel_q0.size
+
+    @functools.cached_property
+    def groups(self) -> tuple:
+        """:func:`wheel_groups` of the wheels at ``ring_margin`` (from the fields, once per model)."""
+        return wheel_groups(self.wheel_q0 * self.cell.bay, self.ring_margin)
 
     @functools.cached_property
     def train_ring(self) -> int:
@@ -307,7 +311,7 @@ def _new_model(sc: Scenario, f_max, ring_margin, min_samples, max_ring_bays, f_t
     cell = bloch_cell(sc.track, s)
     return PeriodicModel(cell, vm, x / cell.bay, P, hertz_stiffness(s["hertz_coefficient"], P),
                          vm.static_wheel_load, float(x[-1]), float(f_max), float(ring_margin), int(min_samples),
-                         int(max_ring_bays), float(f_top), int(floor_samples), wheel_groups(x, ring_margin))
+                         int(max_ring_bays), float(f_top), int(floor_samples))
 
 
 def wheel_groups(x: np.ndarray, gap: float) -> tuple:
@@ -332,7 +336,8 @@ def group_ring(model: PeriodicModel) -> int:
     the train's ring come the waves between its first and last wheels, round a group's its own
     wheels' (ALN668's and Manchester's bogies: 27 bays; at the paper's 83 speeds against one ring of
     181 bays, delta_dyn within 0.11 % and 0.10 %, z_sl within 0.003 %, as the train's rings of 45 and
-    49 bays: 0.075 % and 0.11 %, 0.006 %; with 21 bays, ring_margin longer, 0.19 % and 0.16 %)."""
+    49 bays: 0.075 % and 0.11 %, 0.006 %; every 1 km/h, ALN668's 0.127 % at 383 km/h; with 21 bays,
+    ring_margin longer, 0.19 % and 0.16 %)."""
     q = model.wheel_q0
     span = max(q[b - 1] - q[a] for a, b in model.groups) * model.cell.bay
     return _smooth_odd(math.ceil((span + GROUP_MARGIN * model.ring_margin) / model.cell.bay))
