@@ -339,23 +339,24 @@ def test_wheel_groups_on_their_own_rings_agree_with_one_ring_for_the_train(case,
 
 
 def test_wheel_groups_share_one_ring_where_their_waves_reach_each_other():
-    """A track with a tenth of the paper's damping at 300 km/h: the sleeper at the ends of a
-    bogie's window still moves by more than GROUP_REST of its largest deflection, so the train is
-    solved on one ring (lengthened further as its far side asks), as curve_rows does too."""
+    """A track with a tenth of the paper's damping at 245 km/h (no harmonic at its lightly damped
+    modes there): the sleeper at the ends of a bogie's window still moves by more than GROUP_REST
+    of its largest deflection, so the train is solved on one ring (lengthened further as its far
+    side asks), as curve_rows does too."""
     from railviz.periodic.curve import curve_rows, row_of
     from railviz.periodic.solve import GROUP_REST, _collocation, first_grid
 
     low = {f"track.{k}": 0.1 * SC.track[k]
            for k in ("pad_damping", "ballast_damping", "subgrade_damping", "ballast_shear_damping")}
     m = periodic_model(SC.with_overrides(low))
-    v = 300.0 / 3.6
+    v = 245.0 / 3.6
     N, M, _, grouped = first_grid(m, v)
     assert grouped
     s = steady_state(m, v)
     assert s.info["groups"] == 1 and s.n_bays >= grid_sizes(m, v)[0]
     co = _collocation(m, N, M, True)
     assert co.points.cut.size == 3                              # the first try had both bogies on their rings
-    row = curve_rows(m, [300.0])[0]
+    row = curve_rows(m, [245.0])[0]
     assert {k: x for k, x in row.items() if k != "wall_s"} == {k: x for k, x in row_of(s, 0.0).items() if k != "wall_s"}
     assert GROUP_REST < 1e-2
 
@@ -463,6 +464,35 @@ def test_the_ring_is_longer_where_a_harmonic_meets_the_rails_cut_on_mode():
     ref3 = steady_state(m3, v3, n_bays=363, n_samples=s3.n_samples)
     assert abs(steady_state(m3, v3, n_bays=N3, n_samples=s3.n_samples).delta_dyn / ref3.delta_dyn - 1) > 1.5e-3
     assert s3.n_bays > 2 * N3 and abs(s3.delta_dyn / ref3.delta_dyn - 1) < 5e-4
+
+
+def test_the_ring_is_longer_where_a_harmonic_meets_a_lightly_damped_track_mode():
+    """A track with a tenth of the paper's damping: its whole-track modes near 155 Hz at Floquet
+    phase 0 (rail, sleepers and blocks in phase, damping ratio 0.016) and near 1029 Hz at phase pi
+    (0.012) are sharp in the phase; at 120 km/h the third harmonic meets the first, at 165 km/h 14.5
+    f_0 the second.  The ring of 45 bays put delta_dyn 9 % off (its far side at rest, so the ring's
+    own rule did not see it); the default grid lengthens the ring there and is within 0.1 % of 271
+    bays.  The paper's tracks have no such mode (their modes are damped 0.09-0.28, or are the rail's
+    undamped ones of the cut-on and edge rules): no speed of 40-450 km/h is affected."""
+    from railviz.periodic.solve import first_grid, meets_track_mode
+
+    low = {f"track.{k}": 0.1 * SC.track[k]
+           for k in ("pad_damping", "ballast_damping", "subgrade_damping", "ballast_shear_damping")}
+    m = periodic_model(SC.with_overrides(low))
+    for theta, mode in ((0.0, 155.0), (np.pi, 1029.0)):
+        f, zeta = m.cell.track_modes(theta)
+        assert np.any((np.abs(f / mode - 1) < 0.01) & (zeta < 0.02))
+    for v in (120.0 / 3.6, 165.0 / 3.6):
+        N, M, _, _ = first_grid(m, v)
+        assert meets_track_mode(m.cell, v, M)
+        s = steady_state(m, v)
+        ref = steady_state(m, v, n_bays=271, n_samples=M)
+        short = steady_state(m, v, n_bays=45, n_samples=M)
+        assert abs(short.delta_dyn / ref.delta_dyn - 1) > 0.05
+        assert s.n_bays > 45 and abs(s.delta_dyn / ref.delta_dyn - 1) < 1e-3 and abs(s.z_sl / ref.z_sl - 1) < 1e-3
+    for name in ("aln668", "manchester1"):
+        paper = periodic_model(name)
+        assert not any(meets_track_mode(paper.cell, u / 3.6, first_grid(paper, u / 3.6)[1]) for u in range(40, 451))
 
 
 SPOT_SPEEDS = (40.0, 100.0, 350.0, 450.0)

@@ -127,6 +127,40 @@ class BlochCell:
             got = self.cache[key] = _modal_columns(self._rail_key(), n_phases, key[2], key[3])
         return got
 
+    def track_modes(self, theta: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """The whole track's modes at Floquet phase ``theta`` (0 or pi: every bay in phase or in
+        antiphase; the rail, the pad, the sleeper, the ballast block, the subgrade and the blocks'
+        shear coupling 2 (1 - cos theta) (k_w + i omega c_w)): (f [Hz], zeta [-]), the damped natural
+        frequencies |s| / 2 pi and damping ratios -Re s / |s| of the state-space eigenvalues s, sorted
+        by f.  Once per bay and phase."""
+        key = ("track modes", float(theta))
+        got = self.cache.get(key)
+        if got is None:
+            n = self.n_rail
+            e = np.exp(1j * theta)
+            K, M, C = (np.zeros((n + 2, n + 2), complex) for _ in range(3))
+            K[:n, :n] = self.K0 + e * self.K1 + np.conj(e) * self.K1.T
+            M[:n, :n] = self.M0 + e * self.M1 + np.conj(e) * self.M1.T
+            M[n, n], M[n + 1, n + 1] = self.sleeper_mass, self.ballast_mass
+            shear = 2.0 * (1.0 - np.cos(theta))
+            below = (self.subgrade[0] + shear * self.shear[0], self.subgrade[1] + shear * self.shear[1])
+            for i, j, (k, c) in ((0, n, self.pad), (n, n + 1, self.ballast), (n + 1, None, below)):
+                for A, v in ((K, k), (C, c)):
+                    A[i, i] += v
+                    if j is not None:
+                        A[j, j] += v
+                        A[i, j] -= v
+                        A[j, i] -= v
+            z = np.zeros_like(K)
+            s = np.linalg.eigvals(np.block([[z, np.eye(n + 2)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]]))
+            s = s[s.imag > 0]
+            f, zeta = np.abs(s) / (2.0 * np.pi), -s.real / np.abs(s)
+            order = np.argsort(f)
+            got = self.cache[key] = (f[order], zeta[order])
+            for x in got:
+                x.flags.writeable = False
+        return got
+
     def edge_modes(self) -> tuple[np.ndarray, np.ndarray]:
         """The rail's lightly damped modes at the Floquet phases theta = 0 and pi [Hz] (each a
         sorted array): the modes of :meth:`rail_modes`' rail on its reference spring that store

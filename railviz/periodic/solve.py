@@ -101,6 +101,8 @@ MAX_LATTICE = 100_000    # ... and the most lattice points (N M) it goes to (abo
 KEEP_LATTICE = 20_000    # a thread's workspace keeps the arrays of lattices up to this many points
 CUT_ON = (1.002, 1.008)  # the ring doubled and at least CUT_ON_RING_M long where a whole harmonic is this close to
 CUT_ON_RING_M = 60.0     # a lightly damped phase-0 mode (:func:`meets_cut_on`) [m]
+TRACK_MODE_ZETA = 0.03   # ... and likewise where a whole harmonic is within 2 zeta of a phase-0 track mode damped
+#                          less than this (:func:`meets_track_mode`)
 MAX_POINTS = 1500        # wheels x instants: the dense system is bounded (~0.3 s at most)
 WHEEL = 2                # Annex A's wheel 3 (0-based), the delta_dyn wheel
 UPSAMPLE = 8             # trigonometric interpolation of the forces for their extremes
@@ -706,9 +708,10 @@ def first_grid(model: PeriodicModel, speed: float, n_bays: int | None = None, n_
         raise PeriodicError(f"n_bays = {N} is not allowed: the ring ({N * cell.bay:g} m) must be longer than the "
                             f"train ({model.train_length:g} m)")
     adapt = not n_bays and ground is None          # the grid's own ring, not one asked for or a soil's
-    if groups and adapt and len(model.groups) > 1 and not meets_cut_on(cell, speed, M):
+    if groups and adapt and len(model.groups) > 1 and not (meets_cut_on(cell, speed, M)
+                                                           or meets_track_mode(cell, speed, M)):
         return model.group_ring, M, adapt, True
-    if adapt and meets_cut_on(cell, speed, M):
+    if adapt and (meets_cut_on(cell, speed, M) or meets_track_mode(cell, speed, M)):
         # its Floquet phases closer together: twice the ring and at least CUT_ON_RING_M (a 3-car train's
         # 117 bays were 0.19 % off at 359 km/h, 243 bays 0.00 %)
         longer = _smooth_odd(max(2 * N + 1, math.ceil(CUT_ON_RING_M / cell.bay)))
@@ -764,6 +767,40 @@ def meets_cut_on(cell: BlochCell, speed: float, M: int) -> bool:
     for mode in _edge_lists(cell)[0]:
         p = math.ceil(lo * mode / f0)
         if p <= top and p * f0 < hi * mode:
+            return True
+    return False
+
+
+def _track_mode_lists(cell: BlochCell) -> list:
+    """The track modes at Floquet phases 0 and pi damped less than :data:`TRACK_MODE_ZETA` (and more
+    than 1e-6: the rail's undamped modes, whose window would be empty, are the cut-on and edge
+    rules'): [(f [Hz], zeta, shift)], shift 0 at phase 0 (met by whole harmonics), 0.5 at pi
+    (half-whole ones); once per cell."""
+    got = cell.cache.get("track mode list")
+    if got is None:
+        got = []
+        for theta, shift in ((0.0, 0.0), (math.pi, 0.5)):
+            f, zeta = cell.track_modes(theta)
+            got += [(float(a), float(b), shift) for a, b in zip(f, zeta) if 1e-6 < b < TRACK_MODE_ZETA]
+        cell.cache["track mode list"] = got
+    return got
+
+
+def meets_track_mode(cell: BlochCell, speed: float, M: int) -> bool:
+    """True where a harmonic of the lattice lies within 2 zeta of a lightly damped mode of the whole
+    track (:meth:`BlochCell.track_modes`, zeta below :data:`TRACK_MODE_ZETA`): a whole one p f_0 (p <
+    M / 2, f_0 = V / l_s) of a mode at Floquet phase 0, a half-whole one (p + 1/2) f_0 of a mode at
+    phase pi.  As at the rail's cut-on modes (:func:`meets_cut_on`) the resonance is sharp in the
+    phase and the ring must be longer.  The paper's tracks have none (their modes below 5 kHz are
+    undamped rail modes, handled by the cut-on and edge rules, or damped 0.09-0.28); with a tenth of
+    their damping (0.016 at 155 Hz, phase 0; 0.012 at 1029 Hz, phase pi) the third harmonic met the
+    first at 120 km/h and 14.5 f_0 the second at 165 km/h, and the ring of 45 bays put delta_dyn 9 %
+    off (tests/test_periodic.py)."""
+    f0 = speed / cell.bay
+    top = (M - 1) / 2
+    for mode, zeta, shift in _track_mode_lists(cell):
+        p = max(0, round(mode / f0 - shift)) + shift
+        if 0 < p <= top and abs(p * f0 / mode - 1.0) < 2.0 * zeta:
             return True
     return False
 
