@@ -482,19 +482,3 @@ def history_spectra(S, YcT, rows, factors, out):
             u += YcT[rows[r], q] * S[r, q]
         for f in range(factors.shape[0]):
             out[f, q] = np.conj(factors[f, q]) * u
-
-
-@jit
-def window_ends(h, m):
-    """max |h| over the first and the last ``m`` entries of ``h`` (n,) relative to max |h| (0 if
-    h is all zero): how far from rest a history is at its window's ends."""
-    n = h.shape[0]
-    top = 0.0
-    ends = 0.0
-    for i in range(n):
-        a = abs(h[i])
-        if a > top:
-            top = a
-        if (i < m or i >= n - m) and a > ends:
-            ends = a
-    return ends / top if top > 0.0 else 0.0

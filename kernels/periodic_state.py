@@ -226,7 +226,7 @@ def steady_state_kernel(speed, bay_length, N, M, bay, ground, points, vehicle, l
     sleeper's and the block's histories (n_t,) [m] in time order (:func:`lattice_histories_kernel`:
     each wheel group's on its ring, the groups' added where they overlap); far[0] = the sleeper's
     far side, the largest deflection of a group's over the first and last M entries of its window
-    relative to the largest of the train's (:func:`kernels.periodic.window_ends` for one group).
+    relative to the largest of the train's.
     lw, sw: workspace (:class:`LatticeWork`, :class:`SteadyWork`).  ``full`` False (a curve's row
     needs neither): ``rail`` and ``block`` are not written.  Returns 0, 1 if the track is
     singular at this speed, or 2 if the collocation system is (LAPACK's dense solve in place:

@@ -380,15 +380,17 @@ def test_the_ring_grows_until_a_lightly_damped_tracks_waves_have_died_out():
     assert steady_state(periodic_model(SC), v).n_bays == grid_sizes(periodic_model(SC), v)[0]
 
 
-def test_window_ends_equals_numpys():
-    """kernels.periodic.window_ends against numpy, histories of either sign and all zero."""
-    from railviz_kernels.periodic import window_ends
-
-    rng = np.random.default_rng(3)
-    for h in (rng.normal(size=300), -np.abs(rng.normal(size=41)) * 1e-4, np.zeros(20)):
-        a = np.abs(h)
-        want = max(a[:7].max(), a[-7:].max()) / a.max() if a.max() > 0 else 0.0
-        assert window_ends(h, 7) == pytest.approx(want, rel=1e-15)
+def test_the_far_side_is_the_sleeper_historys_window_ends():
+    """The kernel's far side (SteadyState.info["far"]) on one ring against numpy: max |h| over the
+    first and the last M entries of the sleeper's history relative to max |h| (ALN668 at 250 km/h;
+    the lightly damped track at 450 km/h, whose waves reach round the ring)."""
+    low = {f"track.{k}": 0.1 * SC.track[k]
+           for k in ("pad_damping", "ballast_damping", "subgrade_damping", "ballast_shear_damping")}
+    for sc, v in ((SC, 250.0), (SC.with_overrides(low), 450.0)):
+        m = periodic_model(sc)
+        s = steady_state(m, v / 3.6, n_bays=m.train_ring)
+        a, M = np.abs(s.sleeper_deflection), s.n_samples
+        assert s.info["far"] == pytest.approx(max(a[:M].max(), a[-M:].max()) / a.max(), rel=1e-15)
 
 
 def test_the_ring_stops_growing_at_its_bounds_on_an_undamped_track_and_says_how_far_from_rest():

@@ -139,15 +139,8 @@ def ground_model(sc, soil, ring_margin: float = RING_MARGIN_M, **grid):
     """(periodic model, ground table) of scenario ``sc`` on ``soil`` (a Soil or what
     :func:`railviz.analysis.ground.resolve_soil` takes)."""
     model = periodic_model(sc, ring_margin=ring_margin, **grid)
-    N = _ring_bays(model)
-    table = ground_table(soil, sc.track["sleeper_spacing"], footprint_of(sc.track), N)
+    table = ground_table(soil, sc.track["sleeper_spacing"], footprint_of(sc.track), model.train_ring)
     return model, table
-
-
-def _ring_bays(model) -> int:
-    from railviz.periodic.solve import grid_sizes
-
-    return grid_sizes(model, 1.0)[0]            # N does not depend on the speed
 
 
 def response_rows(model, table, speeds, workers=None, progress=None):

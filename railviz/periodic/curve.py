@@ -161,8 +161,8 @@ def curve_rows(model: PeriodicModel, speeds_kmh, workers: int | None = None, pro
                 # the track's waves reach round the ring, or from one wheel group to the next: the train on
                 # one ring, longer rings (in this thread, beside the other threads' calls)
                 t1 = time.perf_counter()
-                got[i] = steady_state_unlimited(model, speeds[i] / 3.6, groups=False)
-                got[i] = (got[i], row_of(got[i], wall + time.perf_counter() - t1))
+                state = steady_state_unlimited(model, speeds[i] / 3.6, groups=False)
+                got[i] = (state, row_of(state, wall + time.perf_counter() - t1))
             else:
                 got[i] = (None, _row(speeds[i] / 3.6, delta_dyn, z_sl, f_max, f_min, wall, nw * M))
         done[0] += len(idx)

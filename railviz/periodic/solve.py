@@ -101,8 +101,9 @@ MAX_LATTICE = 100_000    # ... and the most lattice points (N M) it goes to (abo
 KEEP_LATTICE = 20_000    # a thread's workspace keeps the arrays of lattices up to this many points
 CUT_ON = (1.002, 1.008)  # the ring doubled and at least CUT_ON_RING_M long where a whole harmonic is this close to
 CUT_ON_RING_M = 60.0     # a lightly damped phase-0 mode (:func:`meets_cut_on`) [m]
-TRACK_MODE_ZETA = 0.03   # ... and likewise where a whole harmonic is within 2 zeta of a phase-0 track mode damped
-#                          less than this (:func:`meets_track_mode`)
+TRACK_MODE_ZETA = 0.03   # ... and likewise where a harmonic is within 2 zeta of a track mode at phase 0 or pi
+#                          damped less than this (:func:`meets_track_mode`)
+GROUP_MARGIN = 1.4       # the wheel groups' ring is this many ring_margin longer than the longest group
 MAX_POINTS = 1500        # wheels x instants: the dense system is bounded (~0.3 s at most)
 WHEEL = 2                # Annex A's wheel 3 (0-based), the delta_dyn wheel
 UPSAMPLE = 8             # trigonometric interpolation of the forces for their extremes
@@ -232,7 +233,7 @@ class PeriodicModel:
     f_max: float = F_MAX_HZ
     ring_margin: float = RING_MARGIN_M
     min_samples: int = MIN_SAMPLES
-    max_ring_bays: int = MAX_RING_BAYS   # the longest ring the two rules of steady_state_unlimited go to
+    max_ring_bays: int = MAX_RING_BAYS   # the longest ring the rules of steady_state_unlimited go to
     f_top: float = F_TOP_HZ              # ... but no more instants than harmonics to f_top need,
     floor_samples: int = FLOOR_SAMPLES   # ... and at least this many (grid_sizes)
     grids: dict = field(default_factory=dict, init=False, compare=False, repr=False)   # _collocation by (N, M)
@@ -323,13 +324,11 @@ def wheel_groups(x: np.ndarray, gap: float) -> tuple:
     is ``ring_margin`` longer than what it holds, so the track's waves from one end reach the other
     across that margin; the sleeper at its far side is checked to be at rest, :data:`RING_REST`),
     and each group is solved on its own ring, one ring for all (:func:`group_ring`): a car's two
-    bogies on rings of 21 bays instead of one of 45 (half the lattice, half the Hill matrix), the
+    bogies on rings of 27 bays instead of one of 45 (0.6 of the lattice, half the Hill matrix), the
     vehicle coupling them as before."""
     cuts = [0] + [i + 1 for i in range(len(x) - 1) if x[i + 1] - x[i] >= gap] + [len(x)]
     return tuple((a, b) for a, b in zip(cuts[:-1], cuts[1:]))
 
-
-GROUP_MARGIN = 1.4       # the wheel groups' ring is this many ring_margin longer than the longest group
 
 
 def group_ring(model: PeriodicModel) -> int:
@@ -708,10 +707,10 @@ def first_grid(model: PeriodicModel, speed: float, n_bays: int | None = None, n_
         raise PeriodicError(f"n_bays = {N} is not allowed: the ring ({N * cell.bay:g} m) must be longer than the "
                             f"train ({model.train_length:g} m)")
     adapt = not n_bays and ground is None          # the grid's own ring, not one asked for or a soil's
-    if groups and adapt and len(model.groups) > 1 and not (meets_cut_on(cell, speed, M)
-                                                           or meets_track_mode(cell, speed, M)):
+    sharp = adapt and (meets_cut_on(cell, speed, M) or meets_track_mode(cell, speed, M))
+    if groups and adapt and len(model.groups) > 1 and not sharp:
         return model.group_ring, M, adapt, True
-    if adapt and (meets_cut_on(cell, speed, M) or meets_track_mode(cell, speed, M)):
+    if sharp:
         # its Floquet phases closer together: twice the ring and at least CUT_ON_RING_M (a 3-car train's
         # 117 bays were 0.19 % off at 359 km/h, 243 bays 0.00 %)
         longer = _smooth_odd(max(2 * N + 1, math.ceil(CUT_ON_RING_M / cell.bay)))
@@ -731,7 +730,7 @@ def ring_at_rest(model: PeriodicModel, state: SteadyState, adapt: bool, ground=N
     far = _unrest(state)
     N, M = state.n_bays, state.n_samples
     if adapt and far > GROUP_REST and state.info["groups"] > 1:
-        N = grid_sizes(model, state.speed)[0]     # the waves reach from one wheel group to the next: one ring
+        N = model.train_ring                     # the waves reach from one wheel group to the next: one ring
         state = _solve(model, state.speed, N, M, ground)
         far = _unrest(state)
     while adapt and far > RING_REST and _ring_fits(model, _smooth_odd(2 * N + 1), M):
